@@ -1,0 +1,429 @@
+//! The simulation state and one frame of the kinematic method (paper eq. 1–8 and the volume
+//! correction); the contract is docs/algorithm.md.
+
+use crate::contraction::{contraction_tensor, fiber_scaling};
+use crate::error::{input, CoreError};
+use crate::linalg::{add, is_finite3, mat_mul, mat_vec, norm, scale, sub, tet_volume, Mat3, Vec3};
+use crate::parallel::Pool;
+use crate::regions::Regions;
+use crate::rotation::nearest_rotation;
+use crate::volume::{correction_step, tissue_volume, Boundary};
+use crate::weights::{region_weights, WeightModel};
+
+/// Default velocity damping ζ: 1 removes the carried-over velocity each frame, so the shape
+/// follows the contraction curve without ringing (see docs/decisions.md).
+pub const DEFAULT_DAMPING: f64 = 1.0;
+
+/// Per-frame parameters (units: s, mm/s²).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepParams {
+    /// A^mc ∈ [0, 1) of eq. 1.
+    pub max_contraction: f64,
+    /// M, the number of repeated shape matchings (paper: 10).
+    pub stiffness_iterations: usize,
+    /// h, the time step (s).
+    pub dt: f64,
+    /// ζ ∈ [0, 1]: v' = (1 − ζ) v + …; 0 is eq. 8 literally.
+    pub damping: f64,
+    /// Gravitational acceleration (mm/s²), added to f/m.
+    pub gravity: Vec3,
+    /// The global volume correction on the goal positions.
+    pub volume_preservation: bool,
+}
+
+impl Default for StepParams {
+    fn default() -> Self {
+        StepParams {
+            max_contraction: 0.0,
+            stiffness_iterations: 10,
+            dt: 0.01,
+            damping: DEFAULT_DAMPING,
+            gravity: [0.0; 3],
+            volume_preservation: true,
+        }
+    }
+}
+
+impl StepParams {
+    fn validate(&self) -> Result<(), CoreError> {
+        if !(self.max_contraction >= 0.0 && self.max_contraction < 1.0) {
+            return input(format!("max_contraction must be in [0, 1), got {}", self.max_contraction));
+        }
+        if self.stiffness_iterations == 0 {
+            return input("stiffness_iterations must be at least 1");
+        }
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return input(format!("dt must be a positive number of seconds, got {}", self.dt));
+        }
+        if !(0.0..=1.0).contains(&self.damping) {
+            return input(format!("damping must be in [0, 1], got {}", self.damping));
+        }
+        if !is_finite3(self.gravity) {
+            return input("gravity must be finite");
+        }
+        Ok(())
+    }
+}
+
+/// Fixed per-axis flags: bit a set ⇒ axis a of the vertex does not move.
+pub type FixedAxes = u8;
+
+/// Everything derived once from the rest shape.
+struct Setup {
+    rest: Vec<Vec3>,
+    fibers: Vec<Vec3>,
+    masses: Vec<f64>,
+    regions: Regions,
+    /// w_i^r per (region r, member i), CSR order of the regions.
+    weights: Vec<f64>,
+    /// 1 / Σ_i w_i^r per region.
+    inv_weight_sum: Vec<f64>,
+    /// w_i^r / Σ_r w_i^r per (vertex i, region r ∈ N_i), CSR order of N_i.
+    blend: Vec<f64>,
+    /// c0_r = Σ w x0 / Σ w.
+    rest_centre: Vec<Vec3>,
+    boundary: Boundary,
+    rest_volume: f64,
+}
+
+/// The result of one region's shape matching: g_i^r = b (x0_i − c0_r) + c.
+#[derive(Clone, Copy, Default)]
+struct RegionFit {
+    rotated_tensor: Mat3,
+    centre: Vec3,
+}
+
+pub struct Solver {
+    setup: Setup,
+    tets: Vec<[u32; 4]>,
+    positions: Vec<Vec3>,
+    velocities: Vec<Vec3>,
+    forces: Vec<Vec3>,
+    fixed: Vec<FixedAxes>,
+    tensors: Vec<Mat3>,
+    fits: Vec<RegionFit>,
+    goal: Vec<Vec3>,
+    shape: Vec<Vec3>,
+    pool: Pool,
+}
+
+impl Solver {
+    /// `rest` (mm), positively oriented `tets`, one fibre per vertex, `masses` (g).
+    /// `threads == 0` uses every core.
+    pub fn new(
+        rest: &[Vec3],
+        tets: &[[u32; 4]],
+        fibers: &[Vec3],
+        masses: &[f64],
+        model: WeightModel,
+        threads: usize,
+    ) -> Result<Self, CoreError> {
+        let n = rest.len();
+        check_inputs(rest, tets, fibers, masses)?;
+        let fibers: Vec<Vec3> = fibers.iter().map(|&d| scale(d, 1.0 / norm(d))).collect();
+        let regions = Regions::from_tets(n, tets)?;
+        let weights = region_weights(&regions, rest, &fibers, masses, model);
+        let (inv_weight_sum, rest_centre) = rest_centres(&regions, &weights, rest);
+        let blend = blend_weights(&regions, &weights);
+        let boundary = Boundary::from_tets(n, tets);
+        let rest_volume = tissue_volume(rest, tets);
+        let pool = Pool::new(threads).map_err(CoreError::Input)?;
+        let setup = Setup { rest: rest.to_vec(), fibers, masses: masses.to_vec(), regions, weights, inv_weight_sum, blend, rest_centre, boundary, rest_volume };
+        Ok(Solver {
+            setup,
+            tets: tets.to_vec(),
+            positions: rest.to_vec(),
+            velocities: vec![[0.0; 3]; n],
+            forces: vec![[0.0; 3]; n],
+            fixed: vec![0; n],
+            tensors: vec![[[0.0; 3]; 3]; n],
+            fits: vec![RegionFit::default(); n],
+            goal: vec![[0.0; 3]; n],
+            shape: vec![[0.0; 3]; n],
+            pool,
+        })
+    }
+
+    pub fn n_vertices(&self) -> usize {
+        self.positions.len()
+    }
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+    pub fn velocities(&self) -> &[Vec3] {
+        &self.velocities
+    }
+    pub fn regions(&self) -> &Regions {
+        &self.setup.regions
+    }
+    pub fn weights(&self) -> &[f64] {
+        &self.setup.weights
+    }
+    pub fn boundary_faces(&self) -> &[[u32; 3]] {
+        &self.setup.boundary.faces
+    }
+    pub fn rest_volume(&self) -> f64 {
+        self.setup.rest_volume
+    }
+    pub fn tissue_volume(&self) -> f64 {
+        tissue_volume(&self.positions, &self.tets)
+    }
+    pub fn threads(&self) -> usize {
+        self.pool.threads()
+    }
+
+    /// Heap bytes held by the solver (its setup, state and scratch).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let s = &self.setup;
+        let v3 = size_of::<Vec3>();
+        let per_vertex = v3 * 9 + size_of::<f64>() + size_of::<FixedAxes>() + size_of::<Mat3>() + size_of::<RegionFit>() + size_of::<f64>();
+        let pairs = s.regions.members.len() * (size_of::<u32>() + 2 * size_of::<f64>());
+        let boundary = s.boundary.faces.len() * (size_of::<[u32; 3]>() + 3 * (size_of::<(u32, u8)>()));
+        self.n_vertices() * per_vertex + pairs + (s.regions.offsets.len()) * size_of::<usize>() * 2 + boundary + self.tets.len() * 16
+    }
+
+    pub fn set_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), CoreError> {
+        check_len("positions", positions.len(), self.n_vertices())?;
+        check_len("velocities", velocities.len(), self.n_vertices())?;
+        check_finite("positions", positions)?;
+        check_finite("velocities", velocities)?;
+        self.positions.copy_from_slice(positions);
+        self.velocities.copy_from_slice(velocities);
+        Ok(())
+    }
+
+    /// External forces per vertex (µN = g·mm/s²), kept until changed.
+    pub fn set_forces(&mut self, forces: &[Vec3]) -> Result<(), CoreError> {
+        check_len("forces", forces.len(), self.n_vertices())?;
+        check_finite("forces", forces)?;
+        self.forces.copy_from_slice(forces);
+        Ok(())
+    }
+
+    /// Per-vertex fixed axes (bit 0 = x, 1 = y, 2 = z), kept until changed.
+    pub fn set_fixed(&mut self, fixed: &[FixedAxes]) -> Result<(), CoreError> {
+        check_len("fixed", fixed.len(), self.n_vertices())?;
+        if let Some(i) = fixed.iter().position(|&f| f > 7) {
+            return input(format!("fixed flags of vertex {i} must be in 0..=7, got {}", fixed[i]));
+        }
+        self.fixed.copy_from_slice(fixed);
+        Ok(())
+    }
+
+    /// Advances one frame with contraction c_r ∈ [0, 1] per region. On error the state is
+    /// unchanged.
+    pub fn step(&mut self, contraction: &[f64], params: &StepParams) -> Result<(), CoreError> {
+        params.validate()?;
+        check_len("contraction", contraction.len(), self.n_vertices())?;
+        if let Some(r) = contraction.iter().position(|c| !(0.0..=1.0).contains(c)) {
+            return input(format!("contraction of region {r} must be in [0, 1], got {}", contraction[r]));
+        }
+        self.update_tensors(contraction, params.max_contraction);
+        self.shape.copy_from_slice(&self.positions);
+        for _ in 0..params.stiffness_iterations {
+            self.match_regions();
+            self.blend_goals();
+            std::mem::swap(&mut self.shape, &mut self.goal);
+        }
+        // `shape` now holds g^M.
+        if params.volume_preservation {
+            self.correct_volume();
+        }
+        self.integrate(params)
+    }
+
+    fn update_tensors(&mut self, contraction: &[f64], max_contraction: f64) {
+        let fibers = &self.setup.fibers;
+        self.pool.for_chunks(&mut self.tensors, |first, out| {
+            for (k, t) in out.iter_mut().enumerate() {
+                let r = first + k;
+                *t = contraction_tensor(fibers[r], fiber_scaling(contraction[r], max_contraction));
+            }
+        });
+    }
+
+    /// Eq. 3–6 for every region, from the current `shape`.
+    fn match_regions(&mut self) {
+        let (s, shape, tensors) = (&self.setup, &self.shape, &self.tensors);
+        self.pool.for_chunks(&mut self.fits, |first, out| {
+            for (k, fit) in out.iter_mut().enumerate() {
+                *fit = match_region(s, shape, &tensors[first + k], first + k);
+            }
+        });
+    }
+
+    /// Eq. 7: every vertex gathers the goals of the regions containing it.
+    fn blend_goals(&mut self) {
+        let (s, fits) = (&self.setup, &self.fits);
+        self.pool.for_chunks(&mut self.goal, |first, out| {
+            for (k, g) in out.iter_mut().enumerate() {
+                let i = first + k;
+                let x0 = s.rest[i];
+                let mut acc = [0.0; 3];
+                for slot in s.regions.range(i) {
+                    let r = s.regions.members[slot] as usize;
+                    let fit = &fits[r];
+                    let goal = add(mat_vec(&fit.rotated_tensor, sub(x0, s.rest_centre[r])), fit.centre);
+                    acc = add(acc, scale(goal, s.blend[slot]));
+                }
+                *g = acc;
+            }
+        });
+    }
+
+    /// Pushes `shape` (the goal) along u = ∂V/∂y so that the tissue volume is V0.
+    fn correct_volume(&mut self) {
+        let (b, shape, fixed) = (&self.setup.boundary, &self.shape, &self.fixed);
+        self.pool.for_chunks(&mut self.goal, |first, out| {
+            for (k, u) in out.iter_mut().enumerate() {
+                let i = first + k;
+                let mut g = b.volume_gradient(i, shape);
+                for (a, x) in g.iter_mut().enumerate() {
+                    if fixed[i] & (1 << a) != 0 {
+                        *x = 0.0;
+                    }
+                }
+                *u = g;
+            }
+        });
+        let alpha = correction_step(b.volume_cubic(&self.shape, &self.goal), self.setup.rest_volume);
+        for (y, u) in self.shape.iter_mut().zip(&self.goal) {
+            *y = add(*y, scale(*u, alpha));
+        }
+    }
+
+    /// Eq. 8 with damping, gravity and fixed axes; commits only a finite result.
+    fn integrate(&mut self, p: &StepParams) -> Result<(), CoreError> {
+        let n = self.n_vertices();
+        let keep = 1.0 - p.damping;
+        let mut new_x = vec![[0.0; 3]; n];
+        let mut new_v = vec![[0.0; 3]; n];
+        for i in 0..n {
+            let (x, v, g) = (self.positions[i], self.velocities[i], self.shape[i]);
+            let accel = add(scale(self.forces[i], 1.0 / self.setup.masses[i]), p.gravity);
+            for a in 0..3 {
+                if self.fixed[i] & (1 << a) != 0 {
+                    new_x[i][a] = x[a];
+                    new_v[i][a] = 0.0;
+                } else {
+                    new_v[i][a] = keep * v[a] + (g[a] - x[a]) / p.dt + p.dt * accel[a];
+                    new_x[i][a] = x[a] + p.dt * new_v[i][a];
+                }
+            }
+            if !(is_finite3(new_x[i]) && is_finite3(new_v[i])) {
+                return Err(CoreError::NonFinite(format!("vertex {i} would leave the finite range (forces too large?)")));
+            }
+        }
+        self.positions = new_x;
+        self.velocities = new_v;
+        Ok(())
+    }
+}
+
+/// Shape matching of region r (eq. 3–6): centre c_r, moment A = Σ w (y_i − c)(T q_i)ᵀ, R(A).
+#[inline]
+fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> RegionFit {
+    let range = s.regions.range(r);
+    let anchor = y[r];
+    let c0 = s.rest_centre[r];
+    let mut sum = [0.0; 3];
+    let mut m = [[0.0; 3]; 3];
+    for slot in range {
+        let i = s.regions.members[slot] as usize;
+        let w = s.weights[slot];
+        // Relative to the region's own vertex to keep the products well-conditioned; the shift
+        // drops out of the moment because Σ w q = 0.
+        let p = sub(y[i], anchor);
+        let q = sub(s.rest[i], c0);
+        for a in 0..3 {
+            sum[a] += w * p[a];
+            for b in 0..3 {
+                m[a][b] += w * p[a] * q[b];
+            }
+        }
+    }
+    let centre = add(anchor, scale(sum, s.inv_weight_sum[r]));
+    let moment = mat_mul(&m, tensor);
+    let rotation = nearest_rotation(&moment);
+    RegionFit { rotated_tensor: mat_mul(&rotation, tensor), centre }
+}
+
+fn rest_centres(regions: &Regions, weights: &[f64], rest: &[Vec3]) -> (Vec<f64>, Vec<Vec3>) {
+    (0..regions.len())
+        .map(|r| {
+            let mut total = 0.0;
+            let mut c = [0.0; 3];
+            for slot in regions.range(r) {
+                let w = weights[slot];
+                total += w;
+                c = add(c, scale(rest[regions.members[slot] as usize], w));
+            }
+            (1.0 / total, scale(c, 1.0 / total))
+        })
+        .unzip()
+}
+
+/// For vertex i and each region r ∈ N_i (regions are symmetric): w_i^r / Σ_r w_i^r.
+fn blend_weights(regions: &Regions, weights: &[f64]) -> Vec<f64> {
+    let mut blend = vec![0.0; weights.len()];
+    for i in 0..regions.len() {
+        let range = regions.range(i);
+        for slot in range.clone() {
+            let r = regions.members[slot];
+            let in_r = regions.slot_of(r as usize, i as u32).expect("regions are symmetric");
+            blend[slot] = weights[in_r];
+        }
+        let total: f64 = blend[range.clone()].iter().sum();
+        for b in &mut blend[range] {
+            *b /= total;
+        }
+    }
+    blend
+}
+
+fn check_len(name: &str, got: usize, expected: usize) -> Result<(), CoreError> {
+    if got != expected {
+        return input(format!("{name} has {got} rows, expected {expected} (one per vertex)"));
+    }
+    Ok(())
+}
+
+fn check_finite(name: &str, v: &[Vec3]) -> Result<(), CoreError> {
+    match v.iter().position(|&x| !is_finite3(x)) {
+        Some(i) => input(format!("{name} of vertex {i} is not finite: {:?}", v[i])),
+        None => Ok(()),
+    }
+}
+
+fn check_inputs(rest: &[Vec3], tets: &[[u32; 4]], fibers: &[Vec3], masses: &[f64]) -> Result<(), CoreError> {
+    let n = rest.len();
+    if n == 0 || tets.is_empty() {
+        return input("the mesh needs at least one vertex and one tetrahedron");
+    }
+    check_len("fibers", fibers.len(), n)?;
+    if masses.len() != n {
+        return input(format!("masses has {} entries, expected {n} (one per vertex)", masses.len()));
+    }
+    check_finite("rest position", rest)?;
+    if let Some(i) = fibers.iter().position(|&d| !(is_finite3(d) && norm(d) > 0.0)) {
+        return input(format!("fiber of vertex {i} must be a finite non-zero vector, got {:?}", fibers[i]));
+    }
+    if let Some(i) = masses.iter().position(|&m| !(m > 0.0 && m.is_finite())) {
+        return input(format!("mass of vertex {i} must be positive and finite, got {}", masses[i]));
+    }
+    for (t, tet) in tets.iter().enumerate() {
+        if let Some(&v) = tet.iter().find(|&&v| v as usize >= n) {
+            return input(format!("tet {t} references vertex {v}, but there are {n} vertices"));
+        }
+        let [a, b, c, d] = tet.map(|v| rest[v as usize]);
+        let volume = tet_volume(a, b, c, d);
+        if !(volume > 0.0) {
+            return input(format!("tet {t} has non-positive volume {volume} mm³ (inverted or degenerate)"));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;

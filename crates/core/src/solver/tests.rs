@@ -1,0 +1,179 @@
+use super::*;
+use crate::linalg::{det, transpose};
+use crate::rotation::quaternion_to_matrix;
+
+/// An nx×ny×nz block of unit cubes split into 5 tets in a checkerboard (no handedness).
+fn block(nx: usize, ny: usize, nz: usize) -> (Vec<Vec3>, Vec<[u32; 4]>) {
+    let id = |i: usize, j: usize, k: usize| (i + (nx + 1) * (j + (ny + 1) * k)) as u32;
+    let mut p = Vec::new();
+    for k in 0..=nz {
+        for j in 0..=ny {
+            for i in 0..=nx {
+                p.push([i as f64 * 2.0, j as f64 * 1.5, k as f64]);
+            }
+        }
+    }
+    let mut tets = Vec::new();
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let c = |a: usize, b: usize, d: usize| id(i + a, j + b, k + d);
+
+
+                let even = (i + j + k) % 2 == 0;
+                let corners: [[u32; 4]; 5] = if even {
+                    [
+                        [c(0, 0, 0), c(1, 1, 0), c(1, 0, 1), c(0, 1, 1)],
+                        [c(1, 0, 0), c(0, 0, 0), c(1, 1, 0), c(1, 0, 1)],
+                        [c(0, 1, 0), c(0, 0, 0), c(1, 1, 0), c(0, 1, 1)],
+                        [c(0, 0, 1), c(0, 0, 0), c(1, 0, 1), c(0, 1, 1)],
+                        [c(1, 1, 1), c(1, 1, 0), c(1, 0, 1), c(0, 1, 1)],
+                    ]
+                } else {
+                    [
+                        [c(1, 0, 0), c(0, 1, 0), c(0, 0, 1), c(1, 1, 1)],
+                        [c(0, 0, 0), c(1, 0, 0), c(0, 1, 0), c(0, 0, 1)],
+                        [c(1, 1, 0), c(1, 0, 0), c(0, 1, 0), c(1, 1, 1)],
+                        [c(1, 0, 1), c(1, 0, 0), c(0, 0, 1), c(1, 1, 1)],
+                        [c(0, 1, 1), c(0, 1, 0), c(0, 0, 1), c(1, 1, 1)],
+                    ]
+                };
+                for t in corners {
+                    let v = tet_volume(p[t[0] as usize], p[t[1] as usize], p[t[2] as usize], p[t[3] as usize]);
+                    tets.push(if v < 0.0 { [t[0], t[2], t[1], t[3]] } else { t });
+                }
+            }
+        }
+    }
+    (p, tets)
+}
+
+fn solver(model: WeightModel, threads: usize) -> Solver {
+    let (p, tets) = block(4, 3, 3);
+    let n = p.len();
+    let fibers: Vec<Vec3> = (0..n).map(|i| [1.0, (i as f64 * 0.37).sin(), 0.3]).collect();
+    Solver::new(&p, &tets, &fibers, &vec![1e-3; n], model, threads).unwrap()
+}
+
+fn max_diff(a: &[Vec3], b: &[Vec3]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| norm(sub(*x, *y))).fold(0.0, f64::max)
+}
+
+#[test]
+fn zero_contraction_keeps_the_rest_shape() {
+    for model in [WeightModel::Anisotropic, WeightModel::Isotropic] {
+        let mut s = solver(model, 1);
+        let rest = s.positions().to_vec();
+        let zero = vec![0.0; s.n_vertices()];
+        for _ in 0..20 {
+            s.step(&zero, &StepParams { max_contraction: 0.5, ..Default::default() }).unwrap();
+        }
+        assert!(max_diff(s.positions(), &rest) < 1e-10);
+    }
+}
+
+#[test]
+fn rigid_motion_stays_rigid() {
+    let mut s = solver(WeightModel::Anisotropic, 1);
+    let r = quaternion_to_matrix({
+        let q = [0.8f64, 0.3, -0.4, 0.33];
+        let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        q.map(|x| x / n)
+    });
+    let moved: Vec<Vec3> = s.positions().iter().map(|&x| add(mat_vec(&r, x), [5.0, -2.0, 1.0])).collect();
+    s.set_state(&moved, &vec![[0.0; 3]; moved.len()]).unwrap();
+    let zero = vec![0.0; s.n_vertices()];
+    for _ in 0..10 {
+        s.step(&zero, &StepParams::default()).unwrap();
+    }
+    assert!(max_diff(s.positions(), &moved) < 1e-10);
+}
+
+#[test]
+fn contraction_keeps_volume_when_corrected() {
+    let mut s = solver(WeightModel::Anisotropic, 1);
+    let c = vec![1.0; s.n_vertices()];
+    for _ in 0..10 {
+        s.step(&c, &StepParams { max_contraction: 0.4, ..Default::default() }).unwrap();
+    }
+    // Integration with ζ = 1 lands exactly on the corrected goal.
+    assert!((s.tissue_volume() / s.rest_volume() - 1.0).abs() < 1e-10);
+}
+
+#[test]
+fn bit_identical_for_any_thread_count() {
+    let mut runs = Vec::new();
+    for threads in [1, 2, 3] {
+        let mut s = solver(WeightModel::Anisotropic, threads);
+        let c: Vec<f64> = (0..s.n_vertices()).map(|i| (i % 7) as f64 / 7.0).collect();
+        for _ in 0..5 {
+            s.step(&c, &StepParams { max_contraction: 0.3, damping: 0.2, ..Default::default() }).unwrap();
+        }
+        runs.push(s.positions().to_vec());
+    }
+    assert!(runs.windows(2).all(|w| w[0] == w[1]));
+}
+
+#[test]
+fn extreme_parameters_stay_finite_or_refuse() {
+    let mut s = solver(WeightModel::Isotropic, 1);
+    let inverted: Vec<Vec3> = s.positions().iter().map(|&x| [-x[0], x[1], x[2]]).collect();
+    s.set_state(&inverted, &vec![[0.0; 3]; inverted.len()]).unwrap();
+    s.set_forces(&vec![[1e9, -1e9, 3e8]; inverted.len()]).unwrap();
+    let c = vec![1.0; s.n_vertices()];
+    for _ in 0..30 {
+        let p = StepParams { max_contraction: 0.95, dt: 0.1, damping: 0.0, ..Default::default() };
+        if s.step(&c, &p).is_err() {
+            break;
+        }
+        assert!(s.positions().iter().all(|&x| is_finite3(x)));
+    }
+    assert!(s.positions().iter().all(|&x| is_finite3(x)));
+}
+
+#[test]
+fn fixed_axes_do_not_move() {
+    let mut s = solver(WeightModel::Anisotropic, 1);
+    let rest = s.positions().to_vec();
+    let fixed: Vec<u8> = (0..rest.len()).map(|i| if i % 5 == 0 { 7 } else if i % 5 == 1 { 4 } else { 0 }).collect();
+    s.set_fixed(&fixed).unwrap();
+    let c = vec![1.0; s.n_vertices()];
+    for _ in 0..5 {
+        s.step(&c, &StepParams { max_contraction: 0.5, gravity: [0.0, 0.0, -9800.0], ..Default::default() }).unwrap();
+    }
+    for (i, x) in s.positions().iter().enumerate() {
+        for a in 0..3 {
+            if fixed[i] & (1 << a) != 0 {
+                assert_eq!(x[a], rest[i][a]);
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_naming_it() {
+    let mut s = solver(WeightModel::Anisotropic, 1);
+    let n = s.n_vertices();
+    let e = s.step(&vec![0.0; n - 1], &StepParams::default()).unwrap_err();
+    assert!(e.to_string().contains("contraction"));
+    let e = s.step(&vec![0.0; n], &StepParams { dt: -1.0, ..Default::default() }).unwrap_err();
+    assert!(e.to_string().contains("dt"));
+    let e = s.step(&vec![0.0; n], &StepParams { max_contraction: 1.0, ..Default::default() }).unwrap_err();
+    assert!(e.to_string().contains("max_contraction"));
+    let (p, mut tets) = block(1, 1, 1);
+    tets[0].swap(0, 1);
+    let e = Solver::new(&p, &tets, &vec![[1.0, 0.0, 0.0]; p.len()], &vec![1.0; p.len()], WeightModel::Anisotropic, 1).err().unwrap();
+    assert!(e.to_string().contains("tet 0"));
+}
+
+#[test]
+fn rotations_of_a_contracting_solve_are_proper() {
+    let s = solver(WeightModel::Anisotropic, 1);
+    let t = contraction_tensor([0.0, 0.6, 0.8], 0.6);
+    let fit = match_region(&s.setup, &s.positions, &t, 10);
+    // rotated_tensor = R T, so R = (R T) T⁻¹ must be a rotation.
+    let inv_t = contraction_tensor([0.0, 0.6, 0.8], 1.0 / 0.6);
+    let r = mat_mul(&fit.rotated_tensor, &inv_t);
+    let rtr = mat_mul(&transpose(&r), &r);
+    assert!((det(&r) - 1.0).abs() < 1e-12 && (rtr[0][0] - 1.0).abs() < 1e-12);
+}

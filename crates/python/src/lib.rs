@@ -1,0 +1,222 @@
+//! `cardiokin._core`: a thin PyO3 layer over `cardiokin-core`. It converts arrays, maps core
+//! errors to `ValueError`/`RuntimeError` with the core's message, and adds nothing else.
+
+use cardiokin_core::linalg::Vec3;
+use cardiokin_core::{CoreError, Solver as CoreSolver, StepParams, WeightModel};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+fn to_py(e: CoreError) -> PyErr {
+    match e {
+        CoreError::Input(m) => PyValueError::new_err(m),
+        CoreError::NonFinite(m) => PyRuntimeError::new_err(m),
+    }
+}
+
+fn rows3(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vec3>> {
+    let v = a.as_array();
+    if v.ncols() != 3 {
+        return Err(PyValueError::new_err(format!("{name} must have shape (n, 3), got {:?}", v.shape())));
+    }
+    Ok(v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+}
+
+fn tets4(a: &PyReadonlyArray2<i64>) -> PyResult<Vec<[u32; 4]>> {
+    let v = a.as_array();
+    if v.ncols() != 4 {
+        return Err(PyValueError::new_err(format!("tets must have shape (m, 4), got {:?}", v.shape())));
+    }
+    v.rows()
+        .into_iter()
+        .enumerate()
+        .map(|(t, r)| {
+            let mut out = [0u32; 4];
+            for k in 0..4 {
+                out[k] = u32::try_from(r[k]).map_err(|_| PyValueError::new_err(format!("tet {t} has invalid vertex index {}", r[k])))?;
+            }
+            Ok(out)
+        })
+        .collect()
+}
+
+fn to_array2<'py>(py: Python<'py>, v: &[Vec3]) -> Bound<'py, PyArray2<f64>> {
+    let flat: Vec<f64> = v.iter().flat_map(|x| x.iter().copied()).collect();
+    Array2::from_shape_vec((v.len(), 3), flat).expect("n×3").into_pyarray(py)
+}
+
+fn weight_model(name: &str) -> PyResult<WeightModel> {
+    match name {
+        "anisotropic" => Ok(WeightModel::Anisotropic),
+        "isotropic" => Ok(WeightModel::Isotropic),
+        other => Err(PyValueError::new_err(format!("weights must be 'anisotropic' or 'isotropic', got {other:?}"))),
+    }
+}
+
+/// The kinematic solver state of one mesh (see docs/algorithm.md).
+#[pyclass(module = "cardiokin._core")]
+struct Solver {
+    inner: CoreSolver,
+}
+
+#[pymethods]
+impl Solver {
+    #[new]
+    #[pyo3(signature = (rest_points, tets, fibers, masses, weights="anisotropic", threads=0))]
+    fn new(
+        py: Python<'_>,
+        rest_points: PyReadonlyArray2<f64>,
+        tets: PyReadonlyArray2<i64>,
+        fibers: PyReadonlyArray2<f64>,
+        masses: PyReadonlyArray1<f64>,
+        weights: &str,
+        threads: usize,
+    ) -> PyResult<Self> {
+        let rest = rows3("rest_points", &rest_points)?;
+        let tets = tets4(&tets)?;
+        let fibers = rows3("fibers", &fibers)?;
+        let masses = masses.as_array().to_vec();
+        let model = weight_model(weights)?;
+        let inner = py.allow_threads(|| CoreSolver::new(&rest, &tets, &fibers, &masses, model, threads)).map_err(to_py)?;
+        Ok(Solver { inner })
+    }
+
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array2(py, self.inner.positions())
+    }
+
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array2(py, self.inner.velocities())
+    }
+
+    #[getter]
+    fn n_vertices(&self) -> usize {
+        self.inner.n_vertices()
+    }
+
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.threads()
+    }
+
+    #[getter]
+    fn region_offsets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        self.inner.regions().offsets.iter().map(|&x| x as i64).collect::<Vec<_>>().into_pyarray(py)
+    }
+
+    #[getter]
+    fn region_members<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        self.inner.regions().members.iter().map(|&x| x as i64).collect::<Vec<_>>().into_pyarray(py)
+    }
+
+    #[getter]
+    fn region_weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.weights().to_vec().into_pyarray(py)
+    }
+
+    /// Outward boundary triangles (k, 3).
+    #[getter]
+    fn boundary_faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        let faces = self.inner.boundary_faces();
+        let flat: Vec<i64> = faces.iter().flat_map(|f| f.iter().map(|&v| v as i64)).collect();
+        Array2::from_shape_vec((faces.len(), 3), flat).expect("k×3").into_pyarray(py)
+    }
+
+    /// Heap bytes held by the solver.
+    #[getter]
+    fn memory_bytes(&self) -> usize {
+        self.inner.memory_bytes()
+    }
+
+    fn set_state(&mut self, positions: PyReadonlyArray2<f64>, velocities: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let x = rows3("positions", &positions)?;
+        let v = rows3("velocities", &velocities)?;
+        self.inner.set_state(&x, &v).map_err(to_py)
+    }
+
+    /// External forces (µN), one row per vertex.
+    fn set_forces(&mut self, forces: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let f = rows3("forces", &forces)?;
+        self.inner.set_forces(&f).map_err(to_py)
+    }
+
+    /// Boolean mask (n, 3): True where that axis of that vertex is held.
+    fn set_fixed(&mut self, mask: PyReadonlyArray2<bool>) -> PyResult<()> {
+        let m = mask.as_array();
+        if m.ncols() != 3 {
+            return Err(PyValueError::new_err(format!("fixed mask must have shape (n, 3), got {:?}", m.shape())));
+        }
+        let bits: Vec<u8> = m.rows().into_iter().map(|r| (r[0] as u8) | (r[1] as u8) << 1 | (r[2] as u8) << 2).collect();
+        self.inner.set_fixed(&bits).map_err(to_py)
+    }
+
+    #[pyo3(signature = (contraction, max_contraction, stiffness_iterations=10, dt=0.01, damping=cardiokin_core::solver::DEFAULT_DAMPING, gravity=(0.0, 0.0, 0.0), volume_preservation=true))]
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        contraction: PyReadonlyArray1<f64>,
+        max_contraction: f64,
+        stiffness_iterations: usize,
+        dt: f64,
+        damping: f64,
+        gravity: (f64, f64, f64),
+        volume_preservation: bool,
+    ) -> PyResult<()> {
+        let c = contraction.as_array().to_vec();
+        let params = StepParams { max_contraction, stiffness_iterations, dt, damping, gravity: [gravity.0, gravity.1, gravity.2], volume_preservation };
+        let inner = &mut self.inner;
+        py.allow_threads(|| inner.step(&c, &params)).map_err(to_py)
+    }
+
+    /// Σ signed tet volumes of the current positions (mm³).
+    fn tissue_volume(&self) -> f64 {
+        self.inner.tissue_volume()
+    }
+
+    #[getter]
+    fn rest_volume(&self) -> f64 {
+        self.inner.rest_volume()
+    }
+}
+
+fn mat_from(a: &PyReadonlyArray2<f64>, name: &str) -> PyResult<[[f64; 3]; 3]> {
+    let v = a.as_array();
+    if v.shape() != [3, 3] {
+        return Err(PyValueError::new_err(format!("{name} must have shape (3, 3), got {:?}", v.shape())));
+    }
+    Ok([[v[[0, 0]], v[[0, 1]], v[[0, 2]]], [v[[1, 0]], v[[1, 1]], v[[1, 2]]], [v[[2, 0]], v[[2, 1]], v[[2, 2]]]])
+}
+
+fn mat_to<'py>(py: Python<'py>, m: [[f64; 3]; 3]) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_vec((3, 3), m.iter().flatten().copied().collect()).expect("3×3").into_pyarray(py)
+}
+
+/// The proper rotation nearest to `a` (maximising tr(Rᵀ a)), det +1.
+#[pyfunction]
+fn nearest_rotation<'py>(py: Python<'py>, a: PyReadonlyArray2<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = mat_from(&a, "a")?;
+    Ok(mat_to(py, cardiokin_core::rotation::nearest_rotation(&m)))
+}
+
+/// T = s d dᵀ + s^{-1/2}(I − d dᵀ) for a unit fibre d (eq. 2).
+#[pyfunction]
+fn contraction_tensor<'py>(py: Python<'py>, fiber: PyReadonlyArray1<f64>, s: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let d = fiber.as_array();
+    if d.len() != 3 || !(s > 0.0) {
+        return Err(PyValueError::new_err("fiber must have 3 entries and s must be positive"));
+    }
+    Ok(mat_to(py, cardiokin_core::contraction::contraction_tensor([d[0], d[1], d[2]], s)))
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Solver>()?;
+    m.add_function(wrap_pyfunction!(nearest_rotation, m)?)?;
+    m.add_function(wrap_pyfunction!(contraction_tensor, m)?)?;
+    m.add("DEFAULT_DAMPING", cardiokin_core::solver::DEFAULT_DAMPING)?;
+    Ok(())
+}

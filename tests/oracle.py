@@ -1,0 +1,288 @@
+"""A slow, obviously correct NumPy transcription of docs/algorithm.md.
+
+This is the reference the Rust core is tested against. It favours clarity over speed:
+plain Python loops over regions and their members, one equation per line, and the
+paper's symbols (Ijiri et al. 2012) in the comments. Do not optimise it; if it must
+change, change docs/algorithm.md first.
+
+Units: mm, s, g (forces in µN = g·mm/s²).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import numpy.typing as npt
+
+Array = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+# Constants fixed by docs/algorithm.md.
+CENTRE_RELATIVE_TOLERANCE = 1e-9  # |v_i| ≤ this · max_k |v_k| → direction undefined
+MEAN_SQUARED_COSINE = 1.0 / 3.0  # mean of (d·u)² over unit directions u
+WEIGHT_FLOOR = 0.01  # the +0.01 of the anisotropic weight
+VOLUME_NEWTON_STEPS = 4
+VOLUME_RELATIVE_TOLERANCE = 1e-12
+
+# Outward faces of a positively oriented tet (a, b, c, d), as local corner indices.
+TET_FACES = ((1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1))
+
+
+# ---------------------------------------------------------------------------- mesh
+def tet_volume(p0: Array, p1: Array, p2: Array, p3: Array) -> float:
+    """Signed volume det[p1-p0, p2-p0, p3-p0] / 6."""
+    return float(np.linalg.det(np.array([p1 - p0, p2 - p0, p3 - p0]))) / 6.0
+
+
+def tissue_volume(y: Array, tets: IntArray) -> float:
+    """V(y) = Σ_tets det[y1−y0, y2−y0, y3−y0] / 6."""
+    total = 0.0
+    for a, b, c, d in tets:
+        total += tet_volume(y[a], y[b], y[c], y[d])
+    return total
+
+
+def lumped_masses(x0: Array, tets: IntArray, density: float) -> Array:
+    """m_i = density · Σ_{tets ∋ i} V_tet / 4."""
+    m = np.zeros(len(x0))
+    for tet in tets:
+        volume = tet_volume(*(x0[i] for i in tet))
+        for i in tet:
+            m[i] += density * volume / 4.0
+    return m
+
+
+def boundary_faces(tets: IntArray) -> IntArray:
+    """Outward tet faces that belong to exactly one tet, in tet order then face order."""
+    count: dict[tuple[int, ...], int] = {}
+    for tet in tets:
+        for face in TET_FACES:
+            key = tuple(sorted(int(tet[k]) for k in face))
+            count[key] = count.get(key, 0) + 1
+    faces = []
+    for tet in tets:
+        for face in TET_FACES:
+            tri = tuple(int(tet[k]) for k in face)
+            if count[tuple(sorted(tri))] == 1:
+                faces.append(tri)
+    return np.array(faces, dtype=np.int64).reshape(-1, 3)
+
+
+def enclosed_volume(y: Array, faces: IntArray) -> float:
+    """Volume enclosed by the outward surface: Σ_faces y_i · (y_j × y_k) / 6."""
+    total = 0.0
+    for i, j, k in faces:
+        total += float(np.dot(y[i], np.cross(y[j], y[k]))) / 6.0
+    return total
+
+
+def enclosed_volume_gradient(y: Array, faces: IntArray) -> Array:
+    """u_i = ∂V/∂y_i: each face (i,j,k) gives (y_j × y_k)/6 to i, and cyclically to j, k."""
+    u = np.zeros_like(y)
+    for i, j, k in faces:
+        u[i] += np.cross(y[j], y[k]) / 6.0
+        u[j] += np.cross(y[k], y[i]) / 6.0
+        u[k] += np.cross(y[i], y[j]) / 6.0
+    return u
+
+
+# ------------------------------------------------------------------------- regions
+def regions(tets: IntArray, n: int) -> list[IntArray]:
+    """N_r = {r} ∪ {vertices sharing a tet edge with r}, sorted ascending.
+
+    Every pair of corners of a tet is joined by an edge, so N_r is r plus every vertex
+    of every tet containing r.
+    """
+    members: list[set[int]] = [{r} for r in range(n)]
+    for tet in tets:
+        for a in tet:
+            for b in tet:
+                members[int(a)].add(int(b))
+    return [np.array(sorted(s), dtype=np.int64) for s in members]
+
+
+def anisotropic_region_weights(x0: Array, region: IntArray, fiber: Array,
+                               masses: Array) -> Array:
+    """w_i^r = m_i ((d_r · v_i/|v_i|)² + 0.01), v_i = x0_i − (mass centre of N_r)."""
+    m = masses[region]
+    centre = sum(masses[k] * x0[k] for k in region) / sum(masses[k] for k in region)
+    v = [x0[i] - centre for i in region]
+    lengths = [float(np.linalg.norm(vi)) for vi in v]
+    longest = max(lengths)
+    w = np.zeros(len(region))
+    for a in range(len(region)):
+        if len(region) == 1 or lengths[a] <= CENTRE_RELATIVE_TOLERANCE * longest:
+            cos2 = MEAN_SQUARED_COSINE  # direction undefined: its mean over the sphere
+        else:
+            cos2 = float(np.dot(fiber, v[a] / lengths[a])) ** 2
+        w[a] = m[a] * (cos2 + WEIGHT_FLOOR)
+    return w
+
+
+def weights(x0: Array, region_list: list[IntArray], fibers: Array, masses: Array,
+            model: str = "anisotropic") -> list[Array]:
+    """w^r for every region, aligned with region_list[r]."""
+    if model == "anisotropic":
+        return [anisotropic_region_weights(x0, reg, fibers[r], masses)
+                for r, reg in enumerate(region_list)]
+    if model == "isotropic":
+        # w_i^r = m_i / |N_i|: vertex i is in |N_i| regions, so its mass is shared out.
+        return [np.array([masses[i] / len(region_list[i]) for i in reg])
+                for reg in region_list]
+    raise ValueError(f"unknown weight model {model!r}")
+
+
+compute_weights = weights  # OracleSolver's `weights` argument shadows the function name
+
+
+def rest_frame(x0: Array, region: IntArray, w: Array) -> tuple[Array, Array]:
+    """c0_r = Σ w_i x0_i / Σ w_i and the rest offsets q_i^r = x0_i − c0_r (rows)."""
+    c0 = sum(w[a] * x0[i] for a, i in enumerate(region)) / w.sum()
+    q = np.array([x0[i] - c0 for i in region])
+    return c0, q
+
+
+# ------------------------------------------------------------------ local shape match
+def contraction_tensor(d: npt.ArrayLike, s: float) -> Array:
+    """T = s d dᵀ + s^{-1/2} (I − d dᵀ) (eq. 1–2): shrink by s along d, widen across."""
+    d = np.asarray(d, dtype=np.float64)
+    ddt = np.outer(d, d)
+    return s * ddt + s ** -0.5 * (np.eye(3) - ddt)
+
+
+def nearest_rotation(a: npt.ArrayLike) -> Array:
+    """Proper rotation maximising tr(Rᵀ A): R = U diag(1, 1, det(U Vᵀ)) Vᵀ."""
+    u, _, vt = np.linalg.svd(np.asarray(a, dtype=np.float64))
+    sign = np.sign(np.linalg.det(u @ vt))
+    return np.asarray(u @ np.diag([1.0, 1.0, sign]) @ vt, dtype=np.float64)
+
+
+def shape_matching_pass(y: Array, x0: Array, region_list: list[IntArray],
+                        weight_list: list[Array], tensors: list[Array]) -> Array:
+    """One pass of eq. 3–7: from shape y to the blended goal g."""
+    numerator = np.zeros_like(y)
+    denominator = np.zeros(len(y))
+    for r, region in enumerate(region_list):
+        w = weight_list[r]
+        t = tensors[r]
+        _, q = rest_frame(x0, region, w)
+        c = sum(w[a] * y[i] for a, i in enumerate(region)) / w.sum()  # eq. 4
+        moment = np.zeros((3, 3))
+        for a, i in enumerate(region):
+            moment += w[a] * np.outer(y[i] - c, t @ q[a])  # eq. 5
+        rotation = nearest_rotation(moment)
+        for a, i in enumerate(region):
+            goal = rotation @ t @ q[a] + c  # eq. 6
+            numerator[i] += w[a] * goal  # eq. 7
+            denominator[i] += w[a]
+    return np.asarray(numerator / denominator[:, None], dtype=np.float64)
+
+
+# ----------------------------------------------------------------- volume correction
+def volume_correction(g: Array, x0_volume: float, faces: IntArray, fixed: np.ndarray) -> Array:
+    """Move g along the boundary normal field u until V(g + α u) = V0 (Newton on α)."""
+    u = enclosed_volume_gradient(g, faces)
+    u[fixed] = 0.0
+    alpha = 0.0
+    for _ in range(VOLUME_NEWTON_STEPS):
+        y = g + alpha * u
+        residual = enclosed_volume(y, faces) - x0_volume
+        if abs(residual) <= VOLUME_RELATIVE_TOLERANCE * x0_volume:
+            break
+        slope = float(np.sum(enclosed_volume_gradient(y, faces) * u))
+        if slope == 0.0:  # every boundary axis fixed: nothing can move
+            break
+        alpha -= residual / slope
+    return np.asarray(g + alpha * u, dtype=np.float64)
+
+
+# -------------------------------------------------------------------------- solver
+class OracleSolver:
+    """The kinematic beating step of docs/algorithm.md, for small meshes."""
+
+    def __init__(self, x0: npt.ArrayLike, tets: npt.ArrayLike, fibers: npt.ArrayLike,
+                 masses: npt.ArrayLike, weights: str = "anisotropic") -> None:
+        self.x0 = np.array(x0, dtype=np.float64)
+        self.tets = np.array(tets, dtype=np.int64)
+        self.fibers = np.array(fibers, dtype=np.float64)
+        self.masses = np.array(masses, dtype=np.float64)
+        n = len(self.x0)
+        self.regions = regions(self.tets, n)
+        self.weights = compute_weights(self.x0, self.regions, self.fibers, self.masses,
+                                       weights)
+        self.faces = boundary_faces(self.tets)
+        self.rest_volume = tissue_volume(self.x0, self.tets)
+        self.positions = self.x0.copy()
+        self.velocities = np.zeros((n, 3))
+        self.fixed = np.zeros((n, 3), dtype=bool)
+        self.forces = np.zeros((n, 3))
+
+    def goal(self, contraction: Array, max_contraction: float, stiffness_iterations: int,
+             volume_preservation: bool) -> Array:
+        """g^M from the current positions, volume-corrected when asked."""
+        tensors = [contraction_tensor(self.fibers[r], 1.0 - contraction[r] * max_contraction)
+                   for r in range(len(self.x0))]
+        g = self.positions.copy()  # g^0 = x
+        for _ in range(stiffness_iterations):
+            g = shape_matching_pass(g, self.x0, self.regions, self.weights, tensors)
+        if volume_preservation:
+            g = volume_correction(g, self.rest_volume, self.faces, self.fixed)
+        return g
+
+    def step(self, contraction: npt.ArrayLike, max_contraction: float,
+             stiffness_iterations: int, dt: float, damping: float,
+             gravity: tuple[float, float, float], volume_preservation: bool) -> None:
+        """Advance one frame (eq. 8 with damping ζ)."""
+        c = np.asarray(contraction, dtype=np.float64)
+        assert c.shape == (len(self.x0),), "one contraction value per region"
+        x = self.positions
+        v = self.velocities
+        g = self.goal(c, max_contraction, stiffness_iterations, volume_preservation)
+        acceleration = self.forces / self.masses[:, None] + np.asarray(gravity, dtype=float)
+        v_new = (1.0 - damping) * v + (g - x) / dt + dt * acceleration
+        x_new = x + dt * v_new
+        x_new[self.fixed] = x[self.fixed]
+        v_new[self.fixed] = 0.0
+        self.positions = x_new
+        self.velocities = v_new
+
+
+# --------------------------------------------------------------------- test meshes
+def block_mesh(nx: int, ny: int, nz: int, spacing: float = 1.0, jitter: float = 0.0,
+               seed: int = 0) -> tuple[Array, IntArray]:
+    """A box of nx×ny×nz cubes, each split into 6 tets around its main diagonal (Kuhn).
+
+    The split is conforming across cubes. ``jitter`` moves every vertex by up to that
+    fraction of ``spacing`` per axis, to make the geometry generic. Tets are positive.
+    """
+    def index(i: int, j: int, k: int) -> int:
+        return (k * (ny + 1) + j) * (nx + 1) + i
+
+    grid = np.array([(i, j, k) for k in range(nz + 1) for j in range(ny + 1)
+                     for i in range(nx + 1)], dtype=np.float64)
+    rng = np.random.default_rng(seed)
+    points = (grid + rng.uniform(-jitter, jitter, grid.shape)) * spacing
+    tets = []
+    for i, j, k in itertools.product(range(nx), range(ny), range(nz)):
+        for order in itertools.permutations(range(3)):
+            corner = [i, j, k]
+            path = [index(*corner)]
+            for axis in order:  # walk from (0,0,0) to (1,1,1) one axis at a time
+                corner[axis] += 1
+                path.append(index(*corner))
+            if tet_volume(*(points[p] for p in path)) < 0:
+                path[2], path[3] = path[3], path[2]
+            tets.append(path)
+    tet_array = np.array(tets, dtype=np.int64)
+    assert all(tet_volume(*(points[p] for p in t)) > 0 for t in tet_array), "jitter too big"
+    return points, tet_array
+
+
+def smooth_fibers(points: Array, seed: int = 0) -> Array:
+    """A smooth, generic unit fibre field (a helix-like twist plus a random tilt)."""
+    rng = np.random.default_rng(seed)
+    tilt = rng.normal(size=3)
+    angle = 0.7 * points[:, 2] / max(np.ptp(points[:, 2]), 1e-12) + 0.3 * points[:, 0]
+    f = np.stack([np.cos(angle), np.sin(angle), 0.3 * np.ones_like(angle)], axis=1) + 0.2 * tilt
+    return np.asarray(f / np.linalg.norm(f, axis=1, keepdims=True), dtype=np.float64)
