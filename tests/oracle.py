@@ -138,9 +138,8 @@ compute_weights = weights  # OracleSolver's `weights` argument shadows the funct
 
 def rest_frame(x0: Array, region: IntArray, w: Array) -> tuple[Array, Array]:
     """c0_r = Σ w_i x0_i / Σ w_i and the rest offsets q_i^r = x0_i − c0_r (rows)."""
-    c0 = sum(w[a] * x0[i] for a, i in enumerate(region)) / w.sum()
-    q = np.array([x0[i] - c0 for i in region])
-    return c0, q
+    c0 = w @ x0[region] / w.sum()
+    return c0, x0[region] - c0
 
 
 # ------------------------------------------------------------------ local shape match
@@ -167,15 +166,13 @@ def shape_matching_pass(y: Array, x0: Array, region_list: list[IntArray],
         w = weight_list[r]
         t = tensors[r]
         _, q = rest_frame(x0, region, w)
-        c = sum(w[a] * y[i] for a, i in enumerate(region)) / w.sum()  # eq. 4
-        moment = np.zeros((3, 3))
-        for a, i in enumerate(region):
-            moment += w[a] * np.outer(y[i] - c, t @ q[a])  # eq. 5
+        tq = q @ t.T  # row a is T_r q_a^r
+        c = w @ y[region] / w.sum()  # eq. 4
+        moment = (w[:, None] * (y[region] - c)).T @ tq  # Σ_a w_a (y_a − c)(T q_a)ᵀ, eq. 5
         rotation = nearest_rotation(moment)
-        for a, i in enumerate(region):
-            goal = rotation @ t @ q[a] + c  # eq. 6
-            numerator[i] += w[a] * goal  # eq. 7
-            denominator[i] += w[a]
+        goals = tq @ rotation.T + c  # row a is R T q_a + c, eq. 6
+        numerator[region] += w[:, None] * goals  # eq. 7 (members of a region are distinct)
+        denominator[region] += w
     return np.asarray(numerator / denominator[:, None], dtype=np.float64)
 
 

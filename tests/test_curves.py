@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -116,8 +117,9 @@ def test_validation(phases: list[float], values: list[float], message: str) -> N
 
 
 def test_bad_kind() -> None:
+    bad: Any = "cubic"  # not a Kind: the check at run time is under test
     with pytest.raises(InputError, match="kind"):
-        ContractionCurve([0, 1], [0, 1], kind="cubic")  # type: ignore[arg-type]
+        ContractionCurve([0, 1], [0, 1], kind=bad)
 
 
 def test_from_observed_normalizes_domain_and_range() -> None:
@@ -171,3 +173,10 @@ def test_csv_errors_name_the_line(tmp_path: Path, text: str, message: str) -> No
 def test_csv_missing_file(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="cannot read"):
         ContractionCurve.from_csv(tmp_path / "missing.csv")
+
+
+@pytest.mark.filterwarnings("error")
+def test_smooth_near_flat_segment_is_quiet_and_finite() -> None:
+    # A denormal slope overflows inside PCHIP; the curve must stay finite and warning-free.
+    c = ContractionCurve.smooth([0.0, 0.5, 1.0], [0.5, 0.5 + 5e-324, 0.2])
+    assert np.all(np.isfinite(c(np.linspace(0, 1, 11))))

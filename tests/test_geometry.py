@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 import pytest
@@ -17,10 +18,10 @@ from cardiokin.geometry import (
     hex_grid_tets,
     lv_cylinder,
     orient_positive,
-    signed_volumes,
     tet_faces,
     thick_sheet,
 )
+from cardiokin.model import signed_tet_volumes
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -100,7 +101,7 @@ def test_hex_split_positive_conforming_and_exact(shape: tuple[int, int, int],
     tets = hex_grid_tets(idx, mapped)
     cells = np.prod(np.array(shape) - 1)
     assert tets.shape == (5 * cells, 4)
-    vol = signed_volumes(mapped, tets)
+    vol = signed_tet_volumes(mapped, tets)
     assert (vol > 0).all()
     # An affine map of planar-faced cells: the split tiles the box exactly (round-off only).
     assert vol.sum() == pytest.approx(abs(det) * cells, rel=1e-9)
@@ -133,6 +134,14 @@ def test_degenerate_cell_is_reported() -> None:
         hex_grid_tets(idx, pts * np.array([1.0, 1.0, 0.0]))
 
 
+def test_boundary_with_huge_vertex_indices() -> None:
+    # Past 2e6 vertices the face keys no longer fit one int64; the row-sort path must agree.
+    idx, pts = grid((3, 3, 2))
+    tets = hex_grid_tets(idx, pts)
+    shift = 3_000_000
+    assert np.array_equal(boundary_triangles(tets + shift), boundary_triangles(tets) + shift)
+
+
 def test_boundary_of_single_tet_points_outward() -> None:
     pts = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
     tris = boundary_triangles(np.array([[0, 1, 2, 3]]))
@@ -147,7 +156,7 @@ def test_cylinder_default_counts() -> None:
     model = lv_cylinder()
     assert model.n_vertices == 1200
     assert model.n_tets == 5 * 2 * 40 * 9
-    assert np.allclose(model.axis, [0, 0, 1])
+    assert model.axis is not None and np.allclose(model.axis, [0, 0, 1])
     z = model.points[:, 2]
     assert z.min() == 0.0 and z.max() == 50.0
     r = np.hypot(model.points[:, 0], model.points[:, 1])
@@ -160,7 +169,7 @@ def test_cylinder_mesh_valid_and_mirror_symmetric(radial: int, half_circ: int,
                                                   axial: int) -> None:
     nc = 2 * half_circ
     model = lv_cylinder(radial=radial, circumferential=nc, axial=axial)
-    assert (signed_volumes(model.points, model.tets) > 0).all()
+    assert (signed_tet_volumes(model.points, model.tets) > 0).all()
     assert_conforming(model.tets)
     assert euler_characteristic(boundary_triangles(model.tets)) == 0  # a tube is a torus
     # No handedness: y -> -y is theta -> -theta, i.e. ring index ic -> -ic mod nc.
@@ -181,7 +190,7 @@ def test_mirror_check_detects_handed_split() -> None:
 def test_cylinder_tissue_volume() -> None:
     model = lv_cylinder()
     n, r_i, r_o, length = 40, 22.5, 32.5, 50.0
-    total = signed_volumes(model.points, model.tets).sum()
+    total = signed_tet_volumes(model.points, model.tets).sum()
     # The cells have planar faces (chords of the circles), so the tets tile the prism over
     # the annulus between two inscribed 40-gons exactly, up to round-off.
     polygon = 0.5 * n * np.sin(2 * np.pi / n) * (r_o**2 - r_i**2) * length
@@ -235,9 +244,9 @@ def test_cylinder_fibres_follow_helix() -> None:
 @pytest.mark.parametrize("kwargs", [{"circumferential": 41}, {"circumferential": 2},
                                     {"radial": 1}, {"axial": 1}, {"length": -1.0},
                                     {"inner_diameter": float("nan")}])
-def test_cylinder_rejects_bad_sizes(kwargs: dict[str, float]) -> None:
+def test_cylinder_rejects_bad_sizes(kwargs: dict[str, Any]) -> None:
     with pytest.raises(InputError):
-        lv_cylinder(**kwargs)  # type: ignore[arg-type]
+        lv_cylinder(**kwargs)
 
 
 @settings(max_examples=30, deadline=None)
@@ -267,7 +276,7 @@ def test_thick_sheet(fibers: str, direction: list[float]) -> None:
     assert model.n_vertices == 21 * 5 * 21
     assert np.allclose(model.points.min(axis=0), 0.0)
     assert np.allclose(model.points.max(axis=0), [100.0, 20.0, 100.0])
-    assert signed_volumes(model.points, model.tets).sum() == pytest.approx(100 * 100 * 20)
+    assert signed_tet_volumes(model.points, model.tets).sum() == pytest.approx(100 * 100 * 20)
     assert model.fibers is not None and np.allclose(model.fibers, direction)
     top = model.vertex_groups["top_band"]
     assert len(top) == 2 * 21 * 5 and np.all(model.points[top, 2] >= 95.0)

@@ -48,7 +48,7 @@ class ContractionCurve:
         if kind not in ("linear", "smooth"):
             raise InputError(f"kind must be 'linear' or 'smooth', got {kind!r}")
         self.kind: Kind = kind
-        self._pchip = PchipInterpolator(self._phases, self._values) if kind == "smooth" else None
+        self._pchip = _pchip(self._phases, self._values) if kind == "smooth" else None
 
     @classmethod
     def piecewise_linear(cls, phases: ArrayLike, values: ArrayLike) -> ContractionCurve:
@@ -132,10 +132,7 @@ class ContractionCurve:
         if not np.isfinite(p).all():
             raise InputError("phase must be finite")
         p = np.clip(p, self._phases[0], self._phases[-1])
-        if self._pchip is None:
-            c = np.interp(p, self._phases, self._values)
-        else:
-            c = self._pchip(p)
+        c = np.interp(p, self._phases, self._values) if self._pchip is None else self._pchip(p)
         return np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)  # clip float round-off
 
     def at_time(self, t: float | ArrayLike, cycle: float,
@@ -149,8 +146,27 @@ class ContractionCurve:
             raise InputError("time and delay must be finite")
         return self(np.mod(shifted, cycle) / cycle)
 
+    def to_dict(self) -> dict[str, object]:
+        """The knots and kind, for run.json (round-trips through `from_dict`)."""
+        return {"kind": self.kind, "phases": self._phases.tolist(),
+                "values": self._values.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, object]) -> ContractionCurve:
+        kind = data.get("kind", "linear")
+        if kind not in ("linear", "smooth"):
+            raise InputError(f"curve kind must be 'linear' or 'smooth', got {kind!r}")
+        return cls(data["phases"], data["values"], kind)  # type: ignore[arg-type]
+
     def __repr__(self) -> str:
         return f"ContractionCurve(kind={self.kind!r}, knots={len(self._phases)})"
+
+
+def _pchip(phases: NDArray[np.float64], values: NDArray[np.float64]) -> PchipInterpolator:
+    # A near-flat segment has a denormal slope whose reciprocal overflows to inf; PCHIP's
+    # harmonic mean then gives the right zero derivative, so the warning is noise.
+    with np.errstate(over="ignore", divide="ignore"):
+        return PchipInterpolator(phases, values)
 
 
 def _knot_array(values: ArrayLike, name: str) -> NDArray[np.float64]:

@@ -19,7 +19,10 @@ impl Pool {
             if threads == 1 {
                 return Ok(Pool(None));
             }
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| e.to_string())?;
             Ok(Pool(Some(pool)))
         }
         #[cfg(not(feature = "parallel"))]

@@ -18,7 +18,9 @@ impl Regions {
         for (t, tet) in tets.iter().enumerate() {
             for &v in tet {
                 if v as usize >= n_vertices {
-                    return input(format!("tet {t} references vertex {v}, but there are {n_vertices} vertices"));
+                    return input(format!(
+                        "tet {t} references vertex {v}, but there are {n_vertices} vertices"
+                    ));
                 }
             }
             for a in 0..4 {

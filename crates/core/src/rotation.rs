@@ -11,7 +11,7 @@
 //! quaternion always gives an orthonormal R with det +1, reflections and degenerate inputs
 //! included.
 
-use crate::linalg::{frobenius, Mat3, IDENTITY};
+use crate::linalg::{det, frobenius, Mat3, IDENTITY};
 
 type Mat4 = [[f64; 4]; 4];
 
@@ -30,46 +30,30 @@ fn horn_matrix(a: &Mat3) -> Mat4 {
     ]
 }
 
-fn det3(m: [[f64; 3]; 3]) -> f64 {
-    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+/// Coefficients (e2, e3, e4) of det(λI − N) = λ⁴ + e2 λ² − e3 λ + e4 for N = horn_matrix(A):
+/// e2 = −2‖A‖², e3 = 8 det A (both closed forms), e4 = det N by complementary 2×2 minors.
+fn characteristic(a: &Mat3, n: &Mat4) -> (f64, f64, f64) {
+    let e2 = -2.0 * frobenius(a).powi(2);
+    let e3 = 8.0 * det(a);
+    let m = |r0: usize, r1: usize, c0: usize, c1: usize| n[r0][c0] * n[r1][c1] - n[r0][c1] * n[r1][c0];
+    let e4 = m(0, 1, 0, 1) * m(2, 3, 2, 3) - m(0, 1, 0, 2) * m(2, 3, 1, 3)
+        + m(0, 1, 0, 3) * m(2, 3, 1, 2)
+        + m(0, 1, 1, 2) * m(2, 3, 0, 3)
+        - m(0, 1, 1, 3) * m(2, 3, 0, 2)
+        + m(0, 1, 2, 3) * m(2, 3, 0, 1);
+    (e2, e3, e4)
 }
 
-/// Minor of `m` without row `r` and column `c`.
-fn minor(m: &Mat4, r: usize, c: usize) -> f64 {
-    let mut sub = [[0.0; 3]; 3];
-    let rows = (0..4).filter(|&i| i != r);
-    for (si, i) in rows.enumerate() {
-        let cols = (0..4).filter(|&j| j != c);
-        for (sj, j) in cols.enumerate() {
-            sub[si][sj] = m[i][j];
-        }
-    }
-    det3(sub)
-}
-
-fn det4(m: &Mat4) -> f64 {
-    (0..4).map(|c| if c % 2 == 0 { 1.0 } else { -1.0 } * m[0][c] * minor(m, 0, c)).sum()
-}
-
-/// Largest eigenvalue of a traceless symmetric N by Newton from an upper bound (monotone:
-/// every root of P′ and P″ lies below the top root of the real-rooted P).
-fn top_eigenvalue(n: &Mat4, upper: f64) -> f64 {
-    let mut tr2 = 0.0;
-    let mut tr3 = 0.0;
-    for i in 0..4 {
-        for j in 0..4 {
-            tr2 += n[i][j] * n[i][j];
-            let n2_ij: f64 = (0..4).map(|k| n[i][k] * n[k][j]).sum();
-            tr3 += n2_ij * n[j][i];
-        }
-    }
-    let (e2, e3, e4) = (-0.5 * tr2, tr3 / 3.0, det4(n));
+/// Largest eigenvalue λ of a traceless symmetric N by Newton from the upper bound `upper`
+/// (monotone: every root of P′ and P″ lies below the top root of the real-rooted P), and
+/// P′(λ) = Π_{k≠top} (λ − λ_k), the product of the spectral gaps.
+fn top_eigenvalue((e2, e3, e4): (f64, f64, f64), upper: f64) -> (f64, f64) {
     let mut lambda = upper;
+    let mut dp = 0.0;
     for _ in 0..100 {
-        let p = (((lambda * lambda) + e2) * lambda - e3) * lambda + e4;
-        let dp = (4.0 * lambda * lambda + 2.0 * e2) * lambda - e3;
-        if dp <= 0.0 {
+        let p = ((lambda * lambda + e2) * lambda - e3) * lambda + e4;
+        dp = (4.0 * lambda * lambda + 2.0 * e2) * lambda - e3;
+        if dp.is_nan() || dp <= 0.0 {
             break;
         }
         let step = p / dp;
@@ -78,38 +62,58 @@ fn top_eigenvalue(n: &Mat4, upper: f64) -> f64 {
             break;
         }
     }
-    lambda
+    (lambda, dp)
 }
 
-/// Eigenvector of the top eigenvalue from the largest column of adj(N − λI), or None when
-/// the column is too small to trust (a repeated top eigenvalue).
-fn adjugate_eigenvector(n: &Mat4, lambda: f64) -> Option<[f64; 4]> {
+/// Column `c` of adj(P) for symmetric P: the cofactors of the rows other than c.
+fn adjugate_column(p: &Mat4, c: usize) -> [f64; 4] {
+    let rows: [usize; 3] = match c {
+        0 => [1, 2, 3],
+        1 => [0, 2, 3],
+        2 => [0, 1, 3],
+        _ => [0, 1, 2],
+    };
+    let [r0, r1, r2] = rows.map(|r| p[r]);
+    // 2×2 minors of the last two rows, columns (j, k).
+    let m = |j: usize, k: usize| r1[j] * r2[k] - r1[k] * r2[j];
+    let (m01, m02, m03, m12, m13, m23) = (m(0, 1), m(0, 2), m(0, 3), m(1, 2), m(1, 3), m(2, 3));
+    // Minor without column j, expanded along the first remaining row.
+    let d0 = r0[1] * m23 - r0[2] * m13 + r0[3] * m12;
+    let d1 = r0[0] * m23 - r0[2] * m03 + r0[3] * m02;
+    let d2 = r0[0] * m13 - r0[1] * m03 + r0[3] * m01;
+    let d3 = r0[0] * m12 - r0[1] * m02 + r0[2] * m01;
+    let sign = if c.is_multiple_of(2) { 1.0 } else { -1.0 };
+    [sign * d0, -sign * d1, sign * d2, -sign * d3]
+}
+
+/// Eigenvector of the top eigenvalue from adj(N − λI) = P′(λ) v vᵀ, or None when the gap
+/// product P′(λ) is too small to trust (a (nearly) repeated top eigenvalue).
+fn adjugate_eigenvector(n: &Mat4, lambda: f64, gaps: f64) -> Option<[f64; 4]> {
+    // With ‖A‖_F = 1 the gaps are O(1); below 1e-6 cancellation would cost more digits than
+    // the Jacobi solver loses.
+    if gaps.is_nan() || gaps <= 1e-6 {
+        return None;
+    }
     let mut p = *n;
     for (i, row) in p.iter_mut().enumerate() {
         row[i] -= lambda;
     }
+    // Column c has norm P′(λ)|v_c| and some |v_c| ≥ 1/2: take the first that is large enough.
     let mut best = [0.0; 4];
     let mut best_norm2 = 0.0;
     for c in 0..4 {
-        let mut col = [0.0; 4];
-        for (r, x) in col.iter_mut().enumerate() {
-            let sign = if (r + c) % 2 == 0 { 1.0 } else { -1.0 };
-            *x = sign * minor(&p, c, r);
-        }
+        let col = adjugate_column(&p, c);
         let n2: f64 = col.iter().map(|x| x * x).sum();
         if n2 > best_norm2 {
             best_norm2 = n2;
             best = col;
         }
-    }
-    // adj = Π_{k≠top}(λ_k − λ) v vᵀ, so its norm is the product of three spectral gaps; below
-    // 1e-6 (N normalised to ‖A‖_F = 1) a gap is small enough that cancellation would cost
-    // more digits than the Jacobi solver loses.
-    if !(best_norm2.sqrt() > 1e-6) {
-        return None;
+        if n2 >= 0.2 * gaps * gaps {
+            break;
+        }
     }
     let inv = 1.0 / best_norm2.sqrt();
-    Some(best.map(|x| x * inv))
+    inv.is_finite().then(|| best.map(|x| x * inv))
 }
 
 /// Top eigenvector of a symmetric 4×4 matrix by cyclic Jacobi rotations.
@@ -120,7 +124,11 @@ fn jacobi_top_eigenvector(n: &Mat4) -> [f64; 4] {
         row[i] = 1.0;
     }
     for _sweep in 0..50 {
-        let off: f64 = (0..4).flat_map(|i| (0..4).map(move |j| (i, j))).filter(|(i, j)| i != j).map(|(i, j)| a[i][j] * a[i][j]).sum();
+        let off: f64 = (0..4)
+            .flat_map(|i| (0..4).map(move |j| (i, j)))
+            .filter(|(i, j)| i != j)
+            .map(|(i, j)| a[i][j] * a[i][j])
+            .sum();
         if off < 1e-60 {
             break;
         }
@@ -134,15 +142,15 @@ fn jacobi_top_eigenvector(n: &Mat4) -> [f64; 4] {
                 let t = if theta == 0.0 { 1.0 } else { t };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
-                for k in 0..4 {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
+                for row in a.iter_mut() {
+                    let (akp, akq) = (row[p], row[q]);
+                    row[p] = c * akp - s * akq;
+                    row[q] = s * akp + c * akq;
                 }
+                let (row_p, row_q) = (a[p], a[q]);
                 for k in 0..4 {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
+                    a[p][k] = c * row_p[k] - s * row_q[k];
+                    a[q][k] = s * row_p[k] + c * row_q[k];
                 }
                 for row in v.iter_mut() {
                     let (vp, vq) = (row[p], row[q]);
@@ -162,9 +170,21 @@ fn jacobi_top_eigenvector(n: &Mat4) -> [f64; 4] {
 pub fn quaternion_to_matrix(q: [f64; 4]) -> Mat3 {
     let [w, x, y, z] = q;
     [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ]
 }
 
@@ -177,15 +197,15 @@ pub fn nearest_rotation(a: &Mat3) -> Mat3 {
     // Normalising makes every threshold below scale-free and keeps the quartic far from overflow.
     let an = a.map(|row| row.map(|x| x / scale));
     let n = horn_matrix(&an);
-    let lambda = top_eigenvalue(&n, 3f64.sqrt());
-    let q = adjugate_eigenvector(&n, lambda).unwrap_or_else(|| jacobi_top_eigenvector(&n));
+    let (lambda, gaps) = top_eigenvalue(characteristic(&an, &n), 3f64.sqrt());
+    let q = adjugate_eigenvector(&n, lambda, gaps).unwrap_or_else(|| jacobi_top_eigenvector(&n));
     quaternion_to_matrix(q)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linalg::{det, mat_mul, transpose};
+    use crate::linalg::{mat_mul, transpose};
 
     fn assert_rotation(r: &Mat3) {
         let rtr = mat_mul(&transpose(r), r);
@@ -199,7 +219,10 @@ mod tests {
     }
 
     fn objective(r: &Mat3, a: &Mat3) -> f64 {
-        (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| r[i][j] * a[i][j]).sum()
+        (0..3)
+            .flat_map(|i| (0..3).map(move |j| (i, j)))
+            .map(|(i, j)| r[i][j] * a[i][j])
+            .sum()
     }
 
     fn rot(axis: [f64; 3], angle: f64) -> Mat3 {
@@ -246,7 +269,11 @@ mod tests {
             (state as f64 / u64::MAX as f64) * 2.0 - 1.0
         };
         for _ in 0..2000 {
-            let a: Mat3 = [[next(), next(), next()], [next(), next(), next()], [next(), next(), next()]];
+            let a: Mat3 = [
+                [next(), next(), next()],
+                [next(), next(), next()],
+                [next(), next(), next()],
+            ];
             let r = nearest_rotation(&a);
             assert_rotation(&r);
             let best = objective(&r, &a);

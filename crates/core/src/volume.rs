@@ -55,7 +55,11 @@ impl Boundary {
                 fill[v as usize] += 1;
             }
         }
-        Boundary { faces, offsets, incident }
+        Boundary {
+            faces,
+            offsets,
+            incident,
+        }
     }
 
     /// ∂V/∂y_i = Σ_{faces (i,j,k)} (y_j × y_k)/6, zero off the boundary.
@@ -102,7 +106,7 @@ pub fn correction_step(cubic: [f64; 4], target: f64) -> f64 {
             break;
         }
         let dv = a1 + alpha * (2.0 * a2 + 3.0 * alpha * a3);
-        if !(dv.abs() > 0.0) {
+        if dv.is_nan() || dv == 0.0 {
             break;
         }
         alpha -= (v - target) / dv;
@@ -119,7 +123,9 @@ mod tests {
     use super::*;
 
     fn cube() -> (Vec<Vec3>, Vec<[u32; 4]>) {
-        let p: Vec<Vec3> = (0..8).map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64]).collect();
+        let p: Vec<Vec3> = (0..8)
+            .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
+            .collect();
         // Five-tet split, each tet positively oriented.
         let tets = vec![[0, 3, 5, 6], [1, 0, 3, 5], [2, 0, 3, 6], [4, 0, 5, 6], [7, 3, 5, 6]];
         let tets = tets
@@ -154,7 +160,11 @@ mod tests {
         let squeezed: Vec<Vec3> = p.iter().map(|x| [x[0] * 0.8, x[1], x[2]]).collect();
         let u: Vec<Vec3> = (0..8).map(|i| b.volume_gradient(i, &squeezed)).collect();
         let alpha = correction_step(b.volume_cubic(&squeezed, &u), 1.0);
-        let moved: Vec<Vec3> = squeezed.iter().zip(&u).map(|(x, d)| add(*x, scale(*d, alpha))).collect();
+        let moved: Vec<Vec3> = squeezed
+            .iter()
+            .zip(&u)
+            .map(|(x, d)| add(*x, scale(*d, alpha)))
+            .collect();
         assert!((tissue_volume(&moved, &tets) - 1.0).abs() < 1e-12);
     }
 }

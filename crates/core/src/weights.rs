@@ -26,7 +26,7 @@ pub fn region_weights(
     model: WeightModel,
 ) -> Vec<f64> {
     let mut w = vec![0.0; regions.members.len()];
-    for r in 0..regions.len() {
+    for (r, &fiber) in fibers.iter().enumerate() {
         let range = regions.range(r);
         let members = regions.members_of(r);
         match model {
@@ -41,7 +41,7 @@ pub fn region_weights(
                 for (k, &i) in members.iter().enumerate() {
                     let len = norm(v[k]);
                     let direction = if len > 1e-9 * radius {
-                        let c = dot(fibers[r], v[k]) / len;
+                        let c = dot(fiber, v[k]) / len;
                         c * c
                     } else {
                         UNDEFINED_DIRECTION
@@ -89,7 +89,13 @@ mod tests {
     fn isotropic_divides_mass_by_region_size() {
         let regions = Regions::from_tets(5, &[[0, 1, 2, 3], [1, 2, 3, 4]]).unwrap();
         let rest = [[0.0; 3]; 5];
-        let w = region_weights(&regions, &rest, &[[1.0, 0.0, 0.0]; 5], &[2.0; 5], WeightModel::Isotropic);
+        let w = region_weights(
+            &regions,
+            &rest,
+            &[[1.0, 0.0, 0.0]; 5],
+            &[2.0; 5],
+            WeightModel::Isotropic,
+        );
         // Vertex 4's own region has 4 members, so its weight in every region is 2/4.
         let slot = regions.slot_of(1, 4).unwrap();
         assert_eq!(w[slot], 0.5);

@@ -18,7 +18,10 @@ fn to_py(e: CoreError) -> PyErr {
 fn rows3(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vec3>> {
     let v = a.as_array();
     if v.ncols() != 3 {
-        return Err(PyValueError::new_err(format!("{name} must have shape (n, 3), got {:?}", v.shape())));
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (n, 3), got {:?}",
+            v.shape()
+        )));
     }
     Ok(v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }
@@ -26,7 +29,10 @@ fn rows3(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vec3>> {
 fn tets4(a: &PyReadonlyArray2<i64>) -> PyResult<Vec<[u32; 4]>> {
     let v = a.as_array();
     if v.ncols() != 4 {
-        return Err(PyValueError::new_err(format!("tets must have shape (m, 4), got {:?}", v.shape())));
+        return Err(PyValueError::new_err(format!(
+            "tets must have shape (m, 4), got {:?}",
+            v.shape()
+        )));
     }
     v.rows()
         .into_iter()
@@ -34,7 +40,8 @@ fn tets4(a: &PyReadonlyArray2<i64>) -> PyResult<Vec<[u32; 4]>> {
         .map(|(t, r)| {
             let mut out = [0u32; 4];
             for k in 0..4 {
-                out[k] = u32::try_from(r[k]).map_err(|_| PyValueError::new_err(format!("tet {t} has invalid vertex index {}", r[k])))?;
+                out[k] = u32::try_from(r[k])
+                    .map_err(|_| PyValueError::new_err(format!("tet {t} has invalid vertex index {}", r[k])))?;
             }
             Ok(out)
         })
@@ -43,14 +50,18 @@ fn tets4(a: &PyReadonlyArray2<i64>) -> PyResult<Vec<[u32; 4]>> {
 
 fn to_array2<'py>(py: Python<'py>, v: &[Vec3]) -> Bound<'py, PyArray2<f64>> {
     let flat: Vec<f64> = v.iter().flat_map(|x| x.iter().copied()).collect();
-    Array2::from_shape_vec((v.len(), 3), flat).expect("n×3").into_pyarray(py)
+    Array2::from_shape_vec((v.len(), 3), flat)
+        .expect("n×3")
+        .into_pyarray(py)
 }
 
 fn weight_model(name: &str) -> PyResult<WeightModel> {
     match name {
         "anisotropic" => Ok(WeightModel::Anisotropic),
         "isotropic" => Ok(WeightModel::Isotropic),
-        other => Err(PyValueError::new_err(format!("weights must be 'anisotropic' or 'isotropic', got {other:?}"))),
+        other => Err(PyValueError::new_err(format!(
+            "weights must be 'anisotropic' or 'isotropic', got {other:?}"
+        ))),
     }
 }
 
@@ -78,7 +89,9 @@ impl Solver {
         let fibers = rows3("fibers", &fibers)?;
         let masses = masses.as_array().to_vec();
         let model = weight_model(weights)?;
-        let inner = py.allow_threads(|| CoreSolver::new(&rest, &tets, &fibers, &masses, model, threads)).map_err(to_py)?;
+        let inner = py
+            .allow_threads(|| CoreSolver::new(&rest, &tets, &fibers, &masses, model, threads))
+            .map_err(to_py)?;
         Ok(Solver { inner })
     }
 
@@ -104,12 +117,24 @@ impl Solver {
 
     #[getter]
     fn region_offsets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        self.inner.regions().offsets.iter().map(|&x| x as i64).collect::<Vec<_>>().into_pyarray(py)
+        self.inner
+            .regions()
+            .offsets
+            .iter()
+            .map(|&x| x as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py)
     }
 
     #[getter]
     fn region_members<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        self.inner.regions().members.iter().map(|&x| x as i64).collect::<Vec<_>>().into_pyarray(py)
+        self.inner
+            .regions()
+            .members
+            .iter()
+            .map(|&x| x as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py)
     }
 
     #[getter]
@@ -122,7 +147,9 @@ impl Solver {
     fn boundary_faces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
         let faces = self.inner.boundary_faces();
         let flat: Vec<i64> = faces.iter().flat_map(|f| f.iter().map(|&v| v as i64)).collect();
-        Array2::from_shape_vec((faces.len(), 3), flat).expect("k×3").into_pyarray(py)
+        Array2::from_shape_vec((faces.len(), 3), flat)
+            .expect("k×3")
+            .into_pyarray(py)
     }
 
     /// Heap bytes held by the solver.
@@ -147,9 +174,16 @@ impl Solver {
     fn set_fixed(&mut self, mask: PyReadonlyArray2<bool>) -> PyResult<()> {
         let m = mask.as_array();
         if m.ncols() != 3 {
-            return Err(PyValueError::new_err(format!("fixed mask must have shape (n, 3), got {:?}", m.shape())));
+            return Err(PyValueError::new_err(format!(
+                "fixed mask must have shape (n, 3), got {:?}",
+                m.shape()
+            )));
         }
-        let bits: Vec<u8> = m.rows().into_iter().map(|r| (r[0] as u8) | (r[1] as u8) << 1 | (r[2] as u8) << 2).collect();
+        let bits: Vec<u8> = m
+            .rows()
+            .into_iter()
+            .map(|r| (r[0] as u8) | (r[1] as u8) << 1 | (r[2] as u8) << 2)
+            .collect();
         self.inner.set_fixed(&bits).map_err(to_py)
     }
 
@@ -167,7 +201,14 @@ impl Solver {
         volume_preservation: bool,
     ) -> PyResult<()> {
         let c = contraction.as_array().to_vec();
-        let params = StepParams { max_contraction, stiffness_iterations, dt, damping, gravity: [gravity.0, gravity.1, gravity.2], volume_preservation };
+        let params = StepParams {
+            max_contraction,
+            stiffness_iterations,
+            dt,
+            damping,
+            gravity: [gravity.0, gravity.1, gravity.2],
+            volume_preservation,
+        };
         let inner = &mut self.inner;
         py.allow_threads(|| inner.step(&c, &params)).map_err(to_py)
     }
@@ -186,13 +227,22 @@ impl Solver {
 fn mat_from(a: &PyReadonlyArray2<f64>, name: &str) -> PyResult<[[f64; 3]; 3]> {
     let v = a.as_array();
     if v.shape() != [3, 3] {
-        return Err(PyValueError::new_err(format!("{name} must have shape (3, 3), got {:?}", v.shape())));
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (3, 3), got {:?}",
+            v.shape()
+        )));
     }
-    Ok([[v[[0, 0]], v[[0, 1]], v[[0, 2]]], [v[[1, 0]], v[[1, 1]], v[[1, 2]]], [v[[2, 0]], v[[2, 1]], v[[2, 2]]]])
+    Ok([
+        [v[[0, 0]], v[[0, 1]], v[[0, 2]]],
+        [v[[1, 0]], v[[1, 1]], v[[1, 2]]],
+        [v[[2, 0]], v[[2, 1]], v[[2, 2]]],
+    ])
 }
 
 fn mat_to<'py>(py: Python<'py>, m: [[f64; 3]; 3]) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_vec((3, 3), m.iter().flatten().copied().collect()).expect("3×3").into_pyarray(py)
+    Array2::from_shape_vec((3, 3), m.iter().flatten().copied().collect())
+        .expect("3×3")
+        .into_pyarray(py)
 }
 
 /// The proper rotation nearest to `a` (maximising tr(Rᵀ a)), det +1.
@@ -204,12 +254,21 @@ fn nearest_rotation<'py>(py: Python<'py>, a: PyReadonlyArray2<f64>) -> PyResult<
 
 /// T = s d dᵀ + s^{-1/2}(I − d dᵀ) for a unit fibre d (eq. 2).
 #[pyfunction]
-fn contraction_tensor<'py>(py: Python<'py>, fiber: PyReadonlyArray1<f64>, s: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn contraction_tensor<'py>(
+    py: Python<'py>,
+    fiber: PyReadonlyArray1<f64>,
+    s: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let d = fiber.as_array();
-    if d.len() != 3 || !(s > 0.0) {
-        return Err(PyValueError::new_err("fiber must have 3 entries and s must be positive"));
+    if d.len() != 3 || s.is_nan() || s <= 0.0 {
+        return Err(PyValueError::new_err(
+            "fiber must have 3 entries and s must be positive",
+        ));
     }
-    Ok(mat_to(py, cardiokin_core::contraction::contraction_tensor([d[0], d[1], d[2]], s)))
+    Ok(mat_to(
+        py,
+        cardiokin_core::contraction::contraction_tensor([d[0], d[1], d[2]], s),
+    ))
 }
 
 #[pymodule]

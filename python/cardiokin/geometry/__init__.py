@@ -6,9 +6,8 @@ from cardiokin.geometry.structured import (
     boundary_triangles,
     hex_grid_tets,
     orient_positive,
-    signed_volumes,
     tet_faces,
 )
 
 __all__ = ["boundary_triangles", "cylinder_for_vertices", "hex_grid_tets", "lv_cylinder",
-           "orient_positive", "signed_volumes", "tet_faces", "thick_sheet"]
+           "orient_positive", "tet_faces", "thick_sheet"]

@@ -38,8 +38,9 @@ def thick_sheet(width: float = 100.0, height: float = 100.0, thickness: float = 
         direction: Sequence[float] = _DIRECTIONS[fibers]
     else:
         direction = fibers
-    counts = [max(1, round(side / spacing)) + 1 for side in (width, thickness, height)]
-    axes = [np.linspace(0.0, side, n) for side, n in zip((width, thickness, height), counts)]
+    lengths = (width, thickness, height)
+    counts = [max(1, round(side / spacing)) + 1 for side in lengths]
+    axes = [np.linspace(0.0, side, n) for side, n in zip(lengths, counts, strict=True)]
     x, y, z = (a.ravel() for a in np.meshgrid(*axes, indexing="ij"))
     points = np.stack([x, y, z], axis=1)
     index = np.arange(len(points)).reshape(counts)

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cardiokin.errors import MeshError
+from cardiokin.model import signed_tet_volumes
 
 # Cell corners as (di, dj, dk) offsets; variant A uses the even corners as central tet.
 _EVEN = ((0, 0, 0), (1, 1, 0), (1, 0, 1), (0, 1, 1))
@@ -24,20 +25,18 @@ def _split(central: tuple[tuple[int, int, int], ...],
     """Central tet plus, for each other corner, the tet of that corner and its 3 neighbours."""
     tets = [central]
     for corner in others:
-        near = tuple(c for c in central if sum(abs(a - b) for a, b in zip(c, corner)) == 1)
+        near = tuple(c for c in central if _distance(c, corner) == 1)
         tets.append((corner, *near))
     return tets
 
 
+def _distance(a: tuple[int, int, int], b: tuple[int, int, int]) -> int:
+    """Number of axes along which two cell corners differ."""
+    return sum(abs(x - y) for x, y in zip(a, b, strict=True))
+
+
 _VARIANT_A = _split(_EVEN, _ODD)
 _VARIANT_B = _split(_ODD, _EVEN)
-
-
-def signed_volumes(points: NDArray[np.float64], tets: NDArray[np.int64]) -> NDArray[np.float64]:
-    """Signed volume (mm^3 for points in mm) of each tet: det[x1-x0, x2-x0, x3-x0] / 6."""
-    p = points[tets]
-    e = p[:, 1:, :] - p[:, :1, :]
-    return np.einsum("ij,ij->i", e[:, 0], np.cross(e[:, 1], e[:, 2])) / 6.0
 
 
 def orient_positive(points: NDArray[np.float64], tets: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -46,7 +45,7 @@ def orient_positive(points: NDArray[np.float64], tets: NDArray[np.int64]) -> NDA
     Raises MeshError naming the first tet whose volume is zero (degenerate).
     """
     out = np.array(tets, dtype=np.int64, copy=True)
-    vol = signed_volumes(points, out)
+    vol = signed_tet_volumes(points, out)
     scale = float(np.ptp(points, axis=0).max()) if len(points) else 1.0
     flat = np.abs(vol) <= 1e-12 * scale**3
     if flat.any():
@@ -77,7 +76,8 @@ def hex_grid_tets(index: ArrayLike, points: ArrayLike,
             raise MeshError(f"periodic_axis must be 0, 1 or 2, got {periodic_axis}")
         n = idx.shape[periodic_axis]
         if n % 2 or n < 4:
-            raise MeshError(f"a periodic axis needs an even count >= 4 of nodes, got {n}")
+            raise MeshError(f"a periodic axis needs an even cell count >= 4 (its node "
+                            f"count), got {n}")
         cells[periodic_axis] = n
     if min(cells) < 1:
         raise MeshError(f"grid of shape {idx.shape} has no cells")
@@ -90,7 +90,7 @@ def hex_grid_tets(index: ArrayLike, points: ArrayLike,
                    (ck + off[2]) % idx.shape[2]]
 
     blocks = []
-    for tet_a, tet_b in zip(_VARIANT_A, _VARIANT_B):
+    for tet_a, tet_b in zip(_VARIANT_A, _VARIANT_B, strict=True):
         a = np.stack([corner(c) for c in tet_a], axis=1)
         b = np.stack([corner(c) for c in tet_b], axis=1)
         blocks.append(np.where(odd[:, None], b, a))
@@ -113,6 +113,16 @@ def boundary_triangles(tets: ArrayLike) -> NDArray[np.int64]:
     the order of the tets that own the faces.
     """
     faces = tet_faces(np.asarray(tets, dtype=np.int64).reshape(-1, 4))
-    keys = np.sort(faces, axis=1)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    return faces[counts[inverse.ravel()] == 1]
+    _, inverse, counts = np.unique(_face_keys(faces), return_inverse=True,
+                                   return_counts=True)
+    return faces[counts[inverse] == 1]
+
+
+def _face_keys(faces: NDArray[np.int64]) -> NDArray[np.int64]:
+    """One int64 per face, equal for faces with the same vertex set (fast 1-D sorting)."""
+    a = np.sort(faces, axis=1)
+    n = int(a.max(initial=0)) + 1
+    if n <= 2_000_000:  # n^3 < 2^63
+        return (a[:, 0] * n + a[:, 1]) * n + a[:, 2]
+    _, inverse = np.unique(a, axis=0, return_inverse=True)  # slow row sort, any size
+    return np.asarray(inverse.ravel(), dtype=np.int64)

@@ -47,7 +47,10 @@ impl Default for StepParams {
 impl StepParams {
     fn validate(&self) -> Result<(), CoreError> {
         if !(self.max_contraction >= 0.0 && self.max_contraction < 1.0) {
-            return input(format!("max_contraction must be in [0, 1), got {}", self.max_contraction));
+            return input(format!(
+                "max_contraction must be in [0, 1), got {}",
+                self.max_contraction
+            ));
         }
         if self.stiffness_iterations == 0 {
             return input("stiffness_iterations must be at least 1");
@@ -128,7 +131,18 @@ impl Solver {
         let boundary = Boundary::from_tets(n, tets);
         let rest_volume = tissue_volume(rest, tets);
         let pool = Pool::new(threads).map_err(CoreError::Input)?;
-        let setup = Setup { rest: rest.to_vec(), fibers, masses: masses.to_vec(), regions, weights, inv_weight_sum, blend, rest_centre, boundary, rest_volume };
+        let setup = Setup {
+            rest: rest.to_vec(),
+            fibers,
+            masses: masses.to_vec(),
+            regions,
+            weights,
+            inv_weight_sum,
+            blend,
+            rest_centre,
+            boundary,
+            rest_volume,
+        };
         Ok(Solver {
             setup,
             tets: tets.to_vec(),
@@ -177,10 +191,19 @@ impl Solver {
         use std::mem::size_of;
         let s = &self.setup;
         let v3 = size_of::<Vec3>();
-        let per_vertex = v3 * 9 + size_of::<f64>() + size_of::<FixedAxes>() + size_of::<Mat3>() + size_of::<RegionFit>() + size_of::<f64>();
+        let per_vertex = v3 * 9
+            + size_of::<f64>()
+            + size_of::<FixedAxes>()
+            + size_of::<Mat3>()
+            + size_of::<RegionFit>()
+            + size_of::<f64>();
         let pairs = s.regions.members.len() * (size_of::<u32>() + 2 * size_of::<f64>());
         let boundary = s.boundary.faces.len() * (size_of::<[u32; 3]>() + 3 * (size_of::<(u32, u8)>()));
-        self.n_vertices() * per_vertex + pairs + (s.regions.offsets.len()) * size_of::<usize>() * 2 + boundary + self.tets.len() * 16
+        self.n_vertices() * per_vertex
+            + pairs
+            + (s.regions.offsets.len()) * size_of::<usize>() * 2
+            + boundary
+            + self.tets.len() * 16
     }
 
     pub fn set_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), CoreError> {
@@ -217,7 +240,10 @@ impl Solver {
         params.validate()?;
         check_len("contraction", contraction.len(), self.n_vertices())?;
         if let Some(r) = contraction.iter().position(|c| !(0.0..=1.0).contains(c)) {
-            return input(format!("contraction of region {r} must be in [0, 1], got {}", contraction[r]));
+            return input(format!(
+                "contraction of region {r} must be in [0, 1], got {}",
+                contraction[r]
+            ));
         }
         self.update_tensors(contraction, params.max_contraction);
         self.shape.copy_from_slice(&self.positions);
@@ -312,7 +338,9 @@ impl Solver {
                 }
             }
             if !(is_finite3(new_x[i]) && is_finite3(new_v[i])) {
-                return Err(CoreError::NonFinite(format!("vertex {i} would leave the finite range (forces too large?)")));
+                return Err(CoreError::NonFinite(format!(
+                    "vertex {i} would leave the finite range (forces too large?)"
+                )));
             }
         }
         self.positions = new_x;
@@ -346,7 +374,10 @@ fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> RegionFit {
     let centre = add(anchor, scale(sum, s.inv_weight_sum[r]));
     let moment = mat_mul(&m, tensor);
     let rotation = nearest_rotation(&moment);
-    RegionFit { rotated_tensor: mat_mul(&rotation, tensor), centre }
+    RegionFit {
+        rotated_tensor: mat_mul(&rotation, tensor),
+        centre,
+    }
 }
 
 fn rest_centres(regions: &Regions, weights: &[f64], rest: &[Vec3]) -> (Vec<f64>, Vec<Vec3>) {
@@ -403,14 +434,23 @@ fn check_inputs(rest: &[Vec3], tets: &[[u32; 4]], fibers: &[Vec3], masses: &[f64
     }
     check_len("fibers", fibers.len(), n)?;
     if masses.len() != n {
-        return input(format!("masses has {} entries, expected {n} (one per vertex)", masses.len()));
+        return input(format!(
+            "masses has {} entries, expected {n} (one per vertex)",
+            masses.len()
+        ));
     }
     check_finite("rest position", rest)?;
     if let Some(i) = fibers.iter().position(|&d| !(is_finite3(d) && norm(d) > 0.0)) {
-        return input(format!("fiber of vertex {i} must be a finite non-zero vector, got {:?}", fibers[i]));
+        return input(format!(
+            "fiber of vertex {i} must be a finite non-zero vector, got {:?}",
+            fibers[i]
+        ));
     }
     if let Some(i) = masses.iter().position(|&m| !(m > 0.0 && m.is_finite())) {
-        return input(format!("mass of vertex {i} must be positive and finite, got {}", masses[i]));
+        return input(format!(
+            "mass of vertex {i} must be positive and finite, got {}",
+            masses[i]
+        ));
     }
     for (t, tet) in tets.iter().enumerate() {
         if let Some(&v) = tet.iter().find(|&&v| v as usize >= n) {
@@ -418,8 +458,10 @@ fn check_inputs(rest: &[Vec3], tets: &[[u32; 4]], fibers: &[Vec3], masses: &[f64
         }
         let [a, b, c, d] = tet.map(|v| rest[v as usize]);
         let volume = tet_volume(a, b, c, d);
-        if !(volume > 0.0) {
-            return input(format!("tet {t} has non-positive volume {volume} mm³ (inverted or degenerate)"));
+        if volume.is_nan() || volume <= 0.0 {
+            return input(format!(
+                "tet {t} has non-positive volume {volume} mm³ (inverted or degenerate)"
+            ));
         }
     }
     Ok(())

@@ -19,7 +19,6 @@ fn block(nx: usize, ny: usize, nz: usize) -> (Vec<Vec3>, Vec<[u32; 4]>) {
             for i in 0..nx {
                 let c = |a: usize, b: usize, d: usize| id(i + a, j + b, k + d);
 
-
                 let even = (i + j + k) % 2 == 0;
                 let corners: [[u32; 4]; 5] = if even {
                     [
@@ -66,7 +65,14 @@ fn zero_contraction_keeps_the_rest_shape() {
         let rest = s.positions().to_vec();
         let zero = vec![0.0; s.n_vertices()];
         for _ in 0..20 {
-            s.step(&zero, &StepParams { max_contraction: 0.5, ..Default::default() }).unwrap();
+            s.step(
+                &zero,
+                &StepParams {
+                    max_contraction: 0.5,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
         }
         assert!(max_diff(s.positions(), &rest) < 1e-10);
     }
@@ -80,7 +86,11 @@ fn rigid_motion_stays_rigid() {
         let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
         q.map(|x| x / n)
     });
-    let moved: Vec<Vec3> = s.positions().iter().map(|&x| add(mat_vec(&r, x), [5.0, -2.0, 1.0])).collect();
+    let moved: Vec<Vec3> = s
+        .positions()
+        .iter()
+        .map(|&x| add(mat_vec(&r, x), [5.0, -2.0, 1.0]))
+        .collect();
     s.set_state(&moved, &vec![[0.0; 3]; moved.len()]).unwrap();
     let zero = vec![0.0; s.n_vertices()];
     for _ in 0..10 {
@@ -94,7 +104,14 @@ fn contraction_keeps_volume_when_corrected() {
     let mut s = solver(WeightModel::Anisotropic, 1);
     let c = vec![1.0; s.n_vertices()];
     for _ in 0..10 {
-        s.step(&c, &StepParams { max_contraction: 0.4, ..Default::default() }).unwrap();
+        s.step(
+            &c,
+            &StepParams {
+                max_contraction: 0.4,
+                ..Default::default()
+            },
+        )
+        .unwrap();
     }
     // Integration with ζ = 1 lands exactly on the corrected goal.
     assert!((s.tissue_volume() / s.rest_volume() - 1.0).abs() < 1e-10);
@@ -107,7 +124,15 @@ fn bit_identical_for_any_thread_count() {
         let mut s = solver(WeightModel::Anisotropic, threads);
         let c: Vec<f64> = (0..s.n_vertices()).map(|i| (i % 7) as f64 / 7.0).collect();
         for _ in 0..5 {
-            s.step(&c, &StepParams { max_contraction: 0.3, damping: 0.2, ..Default::default() }).unwrap();
+            s.step(
+                &c,
+                &StepParams {
+                    max_contraction: 0.3,
+                    damping: 0.2,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
         }
         runs.push(s.positions().to_vec());
     }
@@ -122,7 +147,12 @@ fn extreme_parameters_stay_finite_or_refuse() {
     s.set_forces(&vec![[1e9, -1e9, 3e8]; inverted.len()]).unwrap();
     let c = vec![1.0; s.n_vertices()];
     for _ in 0..30 {
-        let p = StepParams { max_contraction: 0.95, dt: 0.1, damping: 0.0, ..Default::default() };
+        let p = StepParams {
+            max_contraction: 0.95,
+            dt: 0.1,
+            damping: 0.0,
+            ..Default::default()
+        };
         if s.step(&c, &p).is_err() {
             break;
         }
@@ -135,11 +165,29 @@ fn extreme_parameters_stay_finite_or_refuse() {
 fn fixed_axes_do_not_move() {
     let mut s = solver(WeightModel::Anisotropic, 1);
     let rest = s.positions().to_vec();
-    let fixed: Vec<u8> = (0..rest.len()).map(|i| if i % 5 == 0 { 7 } else if i % 5 == 1 { 4 } else { 0 }).collect();
+    let fixed: Vec<u8> = (0..rest.len())
+        .map(|i| {
+            if i % 5 == 0 {
+                7
+            } else if i % 5 == 1 {
+                4
+            } else {
+                0
+            }
+        })
+        .collect();
     s.set_fixed(&fixed).unwrap();
     let c = vec![1.0; s.n_vertices()];
     for _ in 0..5 {
-        s.step(&c, &StepParams { max_contraction: 0.5, gravity: [0.0, 0.0, -9800.0], ..Default::default() }).unwrap();
+        s.step(
+            &c,
+            &StepParams {
+                max_contraction: 0.5,
+                gravity: [0.0, 0.0, -9800.0],
+                ..Default::default()
+            },
+        )
+        .unwrap();
     }
     for (i, x) in s.positions().iter().enumerate() {
         for a in 0..3 {
@@ -156,13 +204,38 @@ fn bad_input_is_an_error_naming_it() {
     let n = s.n_vertices();
     let e = s.step(&vec![0.0; n - 1], &StepParams::default()).unwrap_err();
     assert!(e.to_string().contains("contraction"));
-    let e = s.step(&vec![0.0; n], &StepParams { dt: -1.0, ..Default::default() }).unwrap_err();
+    let e = s
+        .step(
+            &vec![0.0; n],
+            &StepParams {
+                dt: -1.0,
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
     assert!(e.to_string().contains("dt"));
-    let e = s.step(&vec![0.0; n], &StepParams { max_contraction: 1.0, ..Default::default() }).unwrap_err();
+    let e = s
+        .step(
+            &vec![0.0; n],
+            &StepParams {
+                max_contraction: 1.0,
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
     assert!(e.to_string().contains("max_contraction"));
     let (p, mut tets) = block(1, 1, 1);
     tets[0].swap(0, 1);
-    let e = Solver::new(&p, &tets, &vec![[1.0, 0.0, 0.0]; p.len()], &vec![1.0; p.len()], WeightModel::Anisotropic, 1).err().unwrap();
+    let e = Solver::new(
+        &p,
+        &tets,
+        &vec![[1.0, 0.0, 0.0]; p.len()],
+        &vec![1.0; p.len()],
+        WeightModel::Anisotropic,
+        1,
+    )
+    .err()
+    .unwrap();
     assert!(e.to_string().contains("tet 0"));
 }
 

@@ -1,0 +1,5 @@
+import sys
+
+from cardiokin.cli import main
+
+sys.exit(main())

@@ -1,0 +1,124 @@
+"""The benchmark of the kinematic core: ms/frame at M = 10 on structured LV cylinders of
+about 1.2k–115k vertices, with 1 and 2 threads, solver memory per vertex, setup time, and
+the same frame by the NumPy oracle for the speed-up ratio.
+
+A benchmark, never a test: numbers depend on the machine and on what else runs on it, so
+each timing is the median of several frames after a warm-up frame.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from cardiokin import _core
+from cardiokin.geometry import cylinder_for_vertices, lv_cylinder
+from cardiokin.model import Model
+
+SIZES = (1200, 2500, 7000, 29000, 115000)
+THREADS = (1, 2)
+
+
+@dataclass
+class BenchRow:
+    vertices: int
+    stiffness_iterations: int
+    threads: int
+    ms_per_frame: float
+    bytes_per_vertex: float
+    setup_s: float
+    pairs_per_vertex: float
+    solver: str = "core"
+
+
+def model_of_size(n_target: int) -> Model:
+    radial, circumferential, axial = cylinder_for_vertices(n_target)
+    return lv_cylinder(radial=radial, circumferential=circumferential, axial=axial)
+
+
+def time_core(model: Model, threads: int, iterations: int, frames: int) -> BenchRow:
+    start = time.perf_counter()
+    solver = _core.Solver(model.points, model.tets, model.require_fibers(), model.masses,
+                          "anisotropic", threads)
+    setup = time.perf_counter() - start
+    contraction = np.full(model.n_vertices, 0.8)
+    times = []
+    for _ in range(frames + 1):  # the first frame warms caches and the thread pool
+        start = time.perf_counter()
+        solver.step(contraction, 0.5, iterations, 0.01)
+        times.append(time.perf_counter() - start)
+    pairs = len(solver.region_members) / model.n_vertices
+    return BenchRow(model.n_vertices, iterations, threads, 1e3 * float(np.median(times[1:])),
+                    solver.memory_bytes / model.n_vertices, setup, pairs)
+
+
+def time_oracle(model: Model, iterations: int) -> BenchRow | None:
+    """One frame of the NumPy transcription, or None where it is not importable."""
+    try:
+        from cardiokin import oracle
+    except ImportError:
+        return None
+    start = time.perf_counter()
+    solver = oracle.OracleSolver(model.points, model.tets, model.require_fibers(), model.masses)
+    setup = time.perf_counter() - start
+    start = time.perf_counter()
+    solver.step(np.full(model.n_vertices, 0.8), 0.5, iterations, 0.01, 1.0, (0.0, 0.0, 0.0),
+                True)
+    elapsed = time.perf_counter() - start
+    return BenchRow(model.n_vertices, iterations, 1, 1e3 * elapsed, float("nan"), setup,
+                    float("nan"), solver="numpy-oracle")
+
+
+def run_bench(sizes: Sequence[int] = SIZES, threads: Sequence[int] = THREADS,
+              iterations: int = 10, frames: int = 7, oracle_size: int | None = 2500,
+              progress: Callable[[str], None] | None = None) -> list[BenchRow]:
+    rows = []
+    for n in sizes:
+        model = model_of_size(n)
+        for t in threads:
+            rows.append(time_core(model, t, iterations, frames))
+            if progress is not None:
+                progress(format_row(rows[-1]))
+    if oracle_size is not None:
+        model = model_of_size(oracle_size)
+        row = time_oracle(model, iterations)
+        if row is not None:
+            rows.append(row)
+            if progress is not None:
+                progress(format_row(row))
+    return rows
+
+
+def oracle_ratio(rows: Sequence[BenchRow]) -> float | None:
+    """Oracle ms/frame over core ms/frame (1 thread) on the oracle's mesh."""
+    oracle_rows = [r for r in rows if r.solver == "numpy-oracle"]
+    if not oracle_rows:
+        return None
+    o = oracle_rows[0]
+    core = [r for r in rows if r.solver == "core" and r.vertices == o.vertices and r.threads == 1]
+    return o.ms_per_frame / core[0].ms_per_frame if core else None
+
+
+HEADER = "| solver | vertices | pairs/vertex | M | threads | ms/frame | frames/s | bytes/vertex | setup s |"
+
+
+def format_row(r: BenchRow) -> str:
+    fps = 1e3 / r.ms_per_frame if r.ms_per_frame > 0 else float("inf")
+    return (f"| {r.solver} | {r.vertices} | {r.pairs_per_vertex:.1f} | {r.stiffness_iterations} "
+            f"| {r.threads} | {r.ms_per_frame:.2f} | {fps:.1f} | {r.bytes_per_vertex:.0f} "
+            f"| {r.setup_s:.3f} |")
+
+
+def format_table(rows: Sequence[BenchRow]) -> str:
+    lines = [HEADER, "|" + "---|" * 9] + [format_row(r) for r in rows]
+    ratio = oracle_ratio(rows)
+    if ratio is not None:
+        lines.append(f"\nNumPy oracle / core (1 thread), same mesh and frame: {ratio:.0f}x")
+    return "\n".join(lines)
+
+
+def rows_as_dicts(rows: Sequence[BenchRow]) -> list[dict[str, object]]:
+    return [asdict(r) for r in rows]

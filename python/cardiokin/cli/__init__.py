@@ -1,0 +1,44 @@
+"""The `cardiokin` command line: `main(argv)` dispatches to one module per command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from cardiokin import __version__
+from cardiokin.cli import bench, lv_cylinder, sheet
+from cardiokin.errors import CardiokinError
+
+COMMANDS = {"lv-cylinder": lv_cylinder, "sheet": sheet, "bench": bench}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cardiokin",
+        description="Kinematic simulation of the beating heart (Ijiri et al., PLoS ONE 2012). "
+                    "Units: mm, s, g.")
+    parser.add_argument("--version", action="version", version=f"cardiokin {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, module in COMMANDS.items():
+        module.add_parser(sub, name)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line; returns the exit status (0 only on success)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(COMMANDS[args.command].run(args))
+    except CardiokinError as exc:
+        print(f"cardiokin {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"cardiokin {args.command}: interrupted; outputs written so far are kept",
+              file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

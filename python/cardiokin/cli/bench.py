@@ -1,0 +1,38 @@
+"""`cardiokin bench`: the core's benchmark table (ms/frame, memory, setup)."""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+from typing import Any
+
+from cardiokin.bench import SIZES, THREADS, format_table, rows_as_dicts, run_bench
+from cardiokin.cli._common import positive_int
+from cardiokin.io.atomic import write_json
+
+HELP = "time the kinematic core at M = 10 on LV cylinders of 1.2k-115k vertices"
+
+
+def add_parser(sub: Any, name: str) -> None:
+    p = sub.add_parser(name, help=HELP, description=HELP + " with 1 and 2 threads; prints a "
+                       "Markdown table (ms/frame, frames/s, solver bytes per vertex, setup s).")
+    p.add_argument("--sizes", type=positive_int, nargs="+", default=list(SIZES),
+                   metavar="N", help="approximate vertex counts")
+    p.add_argument("--threads", type=positive_int, nargs="+", default=list(THREADS))
+    p.add_argument("--stiffness-iterations", type=positive_int, default=10, metavar="M")
+    p.add_argument("--frames", type=positive_int, default=7, help="timed frames per row")
+    p.add_argument("--no-oracle", action="store_true", help="skip the NumPy oracle frame")
+    p.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}",
+          file=sys.stderr)
+    rows = run_bench(args.sizes, args.threads, args.stiffness_iterations, args.frames,
+                     None if args.no_oracle else 2500,
+                     progress=lambda line: print(line, file=sys.stderr))
+    print(format_table(rows))
+    if args.json:
+        write_json(args.json, rows_as_dicts(rows))  # a list of rows; the oracle is one of them
+    return 0

@@ -1,0 +1,142 @@
+"""The simplified LV beat (paper Figs. 4–5): a thick-walled cylinder with helical fibres,
+one beat per maximum contraction rate A^mc, measured by W, L, V and S_ext."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cardiokin.curves import ContractionCurve
+from cardiokin.geometry import lv_cylinder
+from cardiokin.io.atomic import write_csv, write_json
+from cardiokin.io.series import SeriesWriter
+from cardiokin.measures.cylinder import cylinder_measures, ejection_fraction
+from cardiokin.model import Model
+from cardiokin.plots import plot_cylinder_measures
+from cardiokin.simulation import DEFAULT_DAMPING, Recording, Simulation, Weights
+
+MEASURES = ("W", "L", "V", "S_ext")
+CSV_HEADER = ("max_contraction", "time_s", "W_mm", "L_mm", "V_mm3", "S_ext_deg")
+Progress = Callable[[int, int], None]
+
+
+@dataclass
+class LVCylinderConfig:
+    """Parameters of the beat (mm, s, degrees)."""
+
+    max_contractions: Sequence[float] = (0.5,)
+    helix_endo: float = 60.0
+    helix_epi: float = -60.0
+    transverse: float = 0.0
+    weights: Weights = "anisotropic"
+    stiffness_iterations: int = 10
+    dt: float = 0.01
+    cycle: float = 1.0
+    damping: float = DEFAULT_DAMPING
+    volume_preservation: bool = True
+    resolution: tuple[int, int, int] = (3, 40, 10)
+    curve_file: str | None = None
+    write_frames: bool = True
+    threads: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def build_model(config: LVCylinderConfig) -> Model:
+    radial, circumferential, axial = config.resolution
+    return lv_cylinder(radial=radial, circumferential=circumferential, axial=axial,
+                       helix_endo=config.helix_endo, helix_epi=config.helix_epi,
+                       transverse=config.transverse)
+
+
+def load_curve(config: LVCylinderConfig) -> ContractionCurve:
+    if config.curve_file is None:
+        return ContractionCurve.paper_fig5a()
+    return ContractionCurve.from_csv(config.curve_file)
+
+
+def beat(model: Model, config: LVCylinderConfig, max_contraction: float,
+         curve: ContractionCurve, out_dir: Path | None = None,
+         progress: Progress | None = None) -> tuple[Recording, Simulation]:
+    """One beat at A^mc = `max_contraction`, frames written to `out_dir` when given."""
+    sim = Simulation(model, max_contraction=max_contraction, curve=curve, cycle=config.cycle,
+                     dt=config.dt, stiffness_iterations=config.stiffness_iterations,
+                     weights=config.weights, damping=config.damping,
+                     volume_preservation=config.volume_preservation, threads=config.threads)
+    for name in MEASURES:
+        sim.add_measure(name, lambda x, name=name: cylinder_measures(x, model)[name])
+    writer = SeriesWriter(out_dir, model) if out_dir is not None else None
+    try:
+        on_frame = None
+        if writer is not None:
+            w = writer
+
+            def on_frame(s: Simulation) -> None:
+                w.write_frame(s.time, s.positions, contraction=s.contraction_at(s.time))
+
+        rec = sim.run(1.0, progress=progress, on_frame=on_frame)
+    finally:
+        if writer is not None:
+            writer.close()
+    return rec, sim
+
+
+def summarize(rec: Recording) -> dict[str, float]:
+    """The per-A^mc numbers of summary.json (ratios to the rest shape)."""
+    w, length, v, s = (rec.measure(k) for k in MEASURES)
+    return {
+        "ejection_fraction": ejection_fraction(v),
+        "max_wall_thickness_ratio": float(w.max() / w[0]),
+        "min_length_ratio": float(length.min() / length[0]),
+        "max_length_ratio": float(length.max() / length[0]),
+        "min_volume_ratio": float(v.min() / v[0]),
+        "max_slant_angle_deg": float(np.abs(s).max()),
+        "rest_wall_thickness_mm": float(w[0]),
+        "rest_length_mm": float(length[0]),
+        "rest_volume_mm3": float(v[0]),
+        "ms_per_frame": rec.ms_per_frame,
+    }
+
+
+def run_lv_cylinder(config: LVCylinderConfig, out_dir: str | Path,
+                    progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
+    """Runs every A^mc of `config`, writes the outputs under `out_dir`, returns the summary."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    model = build_model(config)
+    curve = load_curve(config)
+    write_json(out / "run.json", {"experiment": "lv-cylinder", "config": asdict(config),
+                                  "curve": curve.to_dict(), "vertices": model.n_vertices,
+                                  "tets": model.n_tets})
+    rows: list[list[float]] = []
+    series: dict[str, dict[str, np.ndarray]] = {}
+    per_case: dict[str, dict[str, float]] = {}
+    started = time.perf_counter()
+    for amc in config.max_contractions:
+        label = f"{amc:.2f}"
+        frames_dir = out / f"amc_{label}" if config.write_frames else None
+        report = None if progress is None else (lambda d, t, lab=label: progress(lab, d, t))
+        rec, sim = beat(model, config, amc, curve, frames_dir, report)
+        per_case[label] = summarize(rec)
+        series[f"A^mc={label}"] = {"time": np.asarray(rec.times),
+                                   **{k: rec.measure(k) for k in MEASURES}}
+        rows += [[amc, t, *(rec.measures[k][i] for k in MEASURES)]
+                 for i, t in enumerate(rec.times)]
+        # Rewritten after every case, so an interrupted run keeps the finished ones.
+        write_csv(out / "timeseries.csv", rows, header=CSV_HEADER)
+    plot_cylinder_measures(series, out / "measures.png")
+    summary = {
+        "experiment": "lv-cylinder",
+        "vertices": model.n_vertices,
+        "tets": model.n_tets,
+        "frames": round(config.cycle / config.dt),
+        "ms_per_frame": float(np.median([c["ms_per_frame"] for c in per_case.values()])),
+        "wall_time_s": time.perf_counter() - started,
+        "max_contraction": per_case,
+    }
+    write_json(out / "summary.json", summary)
+    return summary

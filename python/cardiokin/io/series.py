@@ -1,0 +1,153 @@
+"""ParaView time series: one VTU file per frame plus a PVD index, both written atomically.
+
+Layout under ``out_dir``::
+
+    series.pvd              # rewritten after every frame: always lists complete frames
+    frames/frame_00000.vtu  # deformed tetra mesh (mm) with point data
+    frames/frame_00001.vtu
+    ...
+
+Open ``series.pvd`` in ParaView. Each frame carries ``displacement`` (mm, from rest, for
+"Warp By Vector" on the rest mesh), ``labels``, ``fibers`` (rest fibres, when the model
+has them), ``contraction`` (when given) and the model's ``point_data``, plus any extra
+arrays passed to :meth:`SeriesWriter.write_frame`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import meshio
+import numpy as np
+import numpy.typing as npt
+
+from cardiokin.errors import InputError
+from cardiokin.io.atomic import atomic_path, write_bytes
+from cardiokin.model import Model
+
+__all__ = ["SeriesWriter"]
+
+FRAMES_DIR = "frames"
+PVD_NAME = "series.pvd"
+
+
+def _point_array(name: str, value: npt.ArrayLike, n: int) -> np.ndarray:
+    """A per-vertex array in a form the VTU writer accepts (numeric, at most 2-D)."""
+    arr = np.asarray(value)
+    if arr.ndim == 0 or arr.shape[0] != n:
+        raise InputError(f"point array {name!r} must have leading dimension n_vertices = {n}, "
+                         f"got shape {arr.shape}")
+    if arr.dtype == bool:
+        arr = arr.astype(np.uint8)  # VTK has no boolean arrays
+    if arr.dtype.kind not in "iuf":
+        raise InputError(f"point array {name!r} must be numeric, got dtype {arr.dtype}")
+    return arr.reshape(n, -1) if arr.ndim > 2 else arr
+
+
+class SeriesWriter:
+    """Write simulation frames as a ParaView VTU/PVD series; usable as a context manager.
+
+    ``every``: keep one frame in ``every`` calls to :meth:`write_frame` (the first call
+    is always kept). Frames are numbered consecutively as written.
+    """
+
+    def __init__(self, out_dir: str | os.PathLike[str], model: Model, every: int = 1) -> None:
+        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+            raise InputError(f"every must be an integer ≥ 1, got {every!r}")
+        self.out_dir = Path(out_dir)
+        self.model = model
+        self.every = every
+        self.frames: list[tuple[float, str]] = []  # (time in s, path relative to out_dir)
+        self._calls = 0
+        self._closed = False
+        (self.out_dir / FRAMES_DIR).mkdir(parents=True, exist_ok=True)
+        self._write_pvd()  # a valid (empty) series from the start
+
+    @property
+    def pvd_path(self) -> Path:
+        return self.out_dir / PVD_NAME
+
+    def write_frame(self, time: float, positions: npt.ArrayLike,
+                    contraction: npt.ArrayLike | None = None,
+                    **point_arrays: npt.ArrayLike) -> Path | None:
+        """Write the frame at ``time`` (s) with current ``positions`` (n,3) in mm.
+
+        ``contraction`` (n,) and ``point_arrays`` (leading dimension n) are stored as
+        point data; an extra array overrides a default one of the same name. Returns the
+        VTU path, or None when the frame was skipped by ``every``.
+        """
+        if self._closed:
+            raise InputError(f"SeriesWriter for {self.out_dir} is closed")
+        call = self._calls
+        self._calls += 1
+        if call % self.every:
+            return None
+        t = float(time)
+        if not math.isfinite(t):
+            raise InputError(f"time must be finite, got {time!r}")
+        points = self._positions(positions)
+        data = self._point_data(points, contraction, point_arrays)
+        relative = f"{FRAMES_DIR}/frame_{len(self.frames):05d}.vtu"
+        mesh = meshio.Mesh(points, [("tetra", self.model.tets)], point_data=data)
+        with atomic_path(self.out_dir / relative) as tmp:
+            meshio.write(tmp, mesh, file_format="vtu")
+        self.frames.append((t, relative))
+        self._write_pvd()
+        return self.out_dir / relative
+
+    def close(self) -> None:
+        """Finish the series (the PVD is already complete after every frame)."""
+        self._closed = True
+
+    def __enter__(self) -> SeriesWriter:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    def _positions(self, positions: npt.ArrayLike) -> np.ndarray:
+        n = self.model.n_vertices
+        points = np.asarray(positions, dtype=np.float64)
+        if points.shape != (n, 3):
+            raise InputError(f"positions must have shape (n_vertices, 3) = ({n}, 3), "
+                             f"got {points.shape}")
+        bad = np.flatnonzero(~np.all(np.isfinite(points), axis=1))
+        if bad.size:
+            raise InputError(f"positions: vertex {bad[0]} is not finite: {points[bad[0]]}")
+        return points
+
+    def _point_data(self, points: np.ndarray, contraction: npt.ArrayLike | None,
+                    extra: dict[str, npt.ArrayLike]) -> dict[str, Any]:
+        model = self.model
+        n = model.n_vertices
+        data: dict[str, np.ndarray] = {"displacement": points - model.points,
+                                       "labels": model.labels}
+        if model.fibers is not None:
+            data["fibers"] = model.fibers
+        if contraction is not None:
+            c = np.asarray(contraction, dtype=np.float64)
+            if c.shape != (n,):
+                raise InputError(f"contraction must have shape (n_vertices,) = ({n},), "
+                                 f"got {c.shape}")
+            data["contraction"] = c
+        for name, value in {**model.point_data, **extra}.items():
+            data[name] = _point_array(name, value, n)
+        return data
+
+    def _write_pvd(self) -> None:
+        byte_order = "LittleEndian" if sys.byteorder == "little" else "BigEndian"
+        root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order=byte_order)
+        collection = ET.SubElement(root, "Collection")
+        for t, relative in self.frames:
+            ET.SubElement(collection, "DataSet", timestep=repr(t), group="", part="0",
+                          file=relative)
+        ET.indent(root)
+        write_bytes(self.pvd_path, ET.tostring(root, encoding="utf-8", xml_declaration=True)
+                    + b"\n")

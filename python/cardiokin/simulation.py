@@ -1,0 +1,246 @@
+"""The simulation driver: a model, its contraction timing, and the core solver stepping it.
+
+In the manner of polyscope: build a `Simulation` from a `Model`, add per-frame quantities
+(`add_measure`), then `step()` or `run()` whole cycles into a `Recording`. Units: mm, s, g;
+forces in µN (g·mm/s²), gravity in mm/s².
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from cardiokin import _core
+from cardiokin.curves import ContractionCurve
+from cardiokin.errors import InputError, SimulationError
+from cardiokin.model import Model
+
+FloatArray = npt.NDArray[np.float64]
+Measure = Callable[[FloatArray], float]
+Progress = Callable[[int, int], None]
+Weights = Literal["anisotropic", "isotropic"]
+
+#: ζ = 1: each frame lands on the goal (plus h² f/m), see docs/decisions.md.
+DEFAULT_DAMPING: float = float(_core.DEFAULT_DAMPING)
+
+
+@dataclass
+class Recording:
+    """Per-frame results of a run: times (s), measures, and positions when kept (mm)."""
+
+    times: list[float] = field(default_factory=list)
+    measures: dict[str, list[float]] = field(default_factory=dict)
+    positions: list[FloatArray] = field(default_factory=list)
+    step_seconds: list[float] = field(default_factory=list)
+
+    def measure(self, name: str) -> FloatArray:
+        return np.asarray(self.measures[name], dtype=np.float64)
+
+    @property
+    def ms_per_frame(self) -> float:
+        """Median wall time of the solver step (ms), robust to a stray slow frame."""
+        return 1e3 * float(np.median(self.step_seconds)) if self.step_seconds else float("nan")
+
+
+class Simulation:
+    """One beating model.
+
+    Contraction timing: every region r contracts with c_r(t) = curve_r((t − τ_r) mod T / T),
+    where curve_r is the curve of its label (`curves`, falling back to `curve`), T = `cycle`
+    and τ_r = `activation_delay` (s, per vertex). Labels listed in `excluded_labels` never
+    contract.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        *,
+        max_contraction: float = 0.5,
+        curve: ContractionCurve | None = None,
+        curves: Mapping[int, ContractionCurve] | None = None,
+        excluded_labels: tuple[int, ...] = (),
+        activation_delay: npt.ArrayLike | None = None,
+        cycle: float = 1.0,
+        dt: float = 0.01,
+        stiffness_iterations: int = 10,
+        weights: Weights = "anisotropic",
+        damping: float = DEFAULT_DAMPING,
+        gravity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        volume_preservation: bool = True,
+        threads: int = 0,
+    ) -> None:
+        _check_parameters(max_contraction, cycle, dt, stiffness_iterations, damping)
+        self.model = model
+        self.max_contraction = float(max_contraction)
+        self.curve = curve if curve is not None else ContractionCurve.paper_fig5a()
+        self.curves = dict(curves or {})
+        self.excluded_labels = tuple(excluded_labels)
+        self.cycle = float(cycle)
+        self.dt = float(dt)
+        self.stiffness_iterations = int(stiffness_iterations)
+        self.weights: Weights = weights
+        self.damping = float(damping)
+        self.gravity = tuple(float(g) for g in gravity)
+        self.volume_preservation = bool(volume_preservation)
+        self.activation_delay = _delays(activation_delay, model.n_vertices)
+        self.time = 0.0
+        self.frame = 0
+        self._measures: dict[str, Measure] = {}
+        try:
+            self._solver = _core.Solver(model.points, model.tets, model.require_fibers(),
+                                        model.masses, weights, threads)
+        except ValueError as exc:
+            raise InputError(f"the core refused the model: {exc}") from exc
+
+    # -- quantities and constraints ---------------------------------------------------
+    def add_measure(self, name: str, measure: Measure) -> None:
+        """Evaluates `measure(positions)` after every frame (and at t = 0) under `name`."""
+        self._measures[name] = measure
+
+    def fix(self, vertices: npt.ArrayLike, axes: str = "xyz") -> None:
+        """Holds the given axes of the given vertices where they are now."""
+        mask = np.zeros((self.model.n_vertices, 3), dtype=bool)
+        index = np.asarray(vertices, dtype=np.int64)
+        for axis in axes:
+            if axis not in "xyz":
+                raise InputError(f"axes must be letters of 'xyz', got {axes!r}")
+            mask[index, "xyz".index(axis)] = True
+        self._solver.set_fixed(mask)
+
+    def set_forces(self, forces: npt.ArrayLike) -> None:
+        """External forces (µN), one row per vertex, kept until changed."""
+        f = np.asarray(forces, dtype=np.float64)
+        try:
+            self._solver.set_forces(f)
+        except ValueError as exc:
+            raise InputError(str(exc)) from exc
+
+    @property
+    def positions(self) -> FloatArray:
+        return np.asarray(self._solver.positions)
+
+    @property
+    def velocities(self) -> FloatArray:
+        return np.asarray(self._solver.velocities)
+
+    @property
+    def memory_bytes(self) -> int:
+        return int(self._solver.memory_bytes)
+
+    # -- timing -------------------------------------------------------------------------
+    def contraction_at(self, t: float) -> FloatArray:
+        """c_r(t) ∈ [0, 1] for every region."""
+        phase = np.mod(t - self.activation_delay, self.cycle) / self.cycle
+        labels = self.model.labels
+        c = np.asarray(self.curve(phase), dtype=np.float64)
+        c = np.broadcast_to(c, (self.model.n_vertices,)).copy()
+        for label, curve in self.curves.items():
+            sel = labels == label
+            c[sel] = np.asarray(curve(phase if np.ndim(phase) == 0 else phase[sel]))
+        for label in self.excluded_labels:
+            c[labels == label] = 0.0
+        return np.clip(c, 0.0, 1.0)
+
+    # -- stepping -----------------------------------------------------------------------
+    def step(self) -> float:
+        """Advances one frame of dt; returns the solver's wall time (s)."""
+        contraction = self.contraction_at(self.time + self.dt)
+        start = _time.perf_counter()
+        try:
+            self._solver.step(contraction, self.max_contraction, self.stiffness_iterations,
+                              self.dt, self.damping, self.gravity, self.volume_preservation)
+        except (ValueError, RuntimeError) as exc:
+            raise SimulationError(f"frame {self.frame + 1} (t = {self.time + self.dt:.4f} s) "
+                                  f"failed: {exc}") from exc
+        elapsed = _time.perf_counter() - start
+        self.time += self.dt
+        self.frame += 1
+        return elapsed
+
+    def frames_per_cycle(self) -> int:
+        return max(1, round(self.cycle / self.dt))
+
+    def run(
+        self,
+        cycles: float = 1.0,
+        *,
+        keep_positions: bool = False,
+        progress: Progress | None = None,
+        on_frame: Callable[[Simulation], None] | None = None,
+    ) -> Recording:
+        """Runs `cycles` beats; records t = now and every frame after it.
+
+        `progress(done, total)` is called after every frame; `on_frame(sim)` too (for writers).
+        """
+        total = max(1, round(cycles * self.frames_per_cycle()))
+        rec = Recording(measures={name: [] for name in self._measures})
+        self._record(rec, keep_positions)
+        if on_frame is not None:
+            on_frame(self)
+        for done in range(1, total + 1):
+            rec.step_seconds.append(self.step())
+            self._record(rec, keep_positions)
+            if on_frame is not None:
+                on_frame(self)
+            if progress is not None:
+                progress(done, total)
+        return rec
+
+    def _record(self, rec: Recording, keep_positions: bool) -> None:
+        x = self.positions
+        rec.times.append(self.time)
+        for name, measure in self._measures.items():
+            rec.measures[name].append(float(measure(x)))
+        if keep_positions:
+            rec.positions.append(x)
+
+    def parameters(self) -> dict[str, Any]:
+        """Every parameter that shaped the run, for run.json."""
+        return {
+            "max_contraction": self.max_contraction,
+            "cycle_s": self.cycle,
+            "dt_s": self.dt,
+            "stiffness_iterations": self.stiffness_iterations,
+            "weights": self.weights,
+            "damping": self.damping,
+            "gravity_mm_s2": list(self.gravity),
+            "volume_preservation": self.volume_preservation,
+            "curve": self.curve.to_dict(),
+            "curves_by_label": {str(k): v.to_dict() for k, v in self.curves.items()},
+            "excluded_labels": list(self.excluded_labels),
+            "activation_delay_max_s": float(self.activation_delay.max(initial=0.0)),
+            "threads": int(self._solver.threads),
+        }
+
+
+def _check_parameters(max_contraction: float, cycle: float, dt: float, iterations: int,
+                      damping: float) -> None:
+    if not 0.0 <= max_contraction < 1.0:
+        raise InputError(f"max_contraction (A^mc) must be in [0, 1), got {max_contraction}")
+    if not (np.isfinite(cycle) and cycle > 0):
+        raise InputError(f"cycle must be a positive number of seconds, got {cycle}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be a positive number of seconds, got {dt}")
+    if dt > cycle:
+        raise InputError(f"dt ({dt} s) must not exceed the cycle ({cycle} s)")
+    if int(iterations) != iterations or iterations < 1:
+        raise InputError(f"stiffness_iterations (M) must be a whole number >= 1, got {iterations}")
+    if not 0.0 <= damping <= 1.0:
+        raise InputError(f"damping must be in [0, 1], got {damping}")
+
+
+def _delays(delay: npt.ArrayLike | None, n: int) -> FloatArray:
+    if delay is None:
+        return np.zeros(n)
+    tau = np.asarray(delay, dtype=np.float64)
+    if tau.shape != (n,):
+        raise InputError(f"activation_delay must have one value per vertex ({n}), got {tau.shape}")
+    bad = np.flatnonzero(~np.isfinite(tau))
+    if bad.size:
+        raise InputError(f"activation_delay of vertex {bad[0]} is not finite")
+    return tau
