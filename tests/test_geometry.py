@@ -155,7 +155,7 @@ def test_boundary_of_single_tet_points_outward() -> None:
 def test_cylinder_default_counts() -> None:
     model = lv_cylinder()
     assert model.n_vertices == 1200
-    assert model.n_tets == 5 * 2 * 40 * 9
+    assert model.n_tets == 5 * 3 * 30 * 9
     assert model.axis is not None and np.allclose(model.axis, [0, 0, 1])
     z = model.points[:, 2]
     assert z.min() == 0.0 and z.max() == 50.0
@@ -189,15 +189,15 @@ def test_mirror_check_detects_handed_split() -> None:
 
 def test_cylinder_tissue_volume() -> None:
     model = lv_cylinder()
-    n, r_i, r_o, length = 40, 22.5, 32.5, 50.0
+    n, r_i, r_o, length = 30, 22.5, 32.5, 50.0
     total = signed_tet_volumes(model.points, model.tets).sum()
     # The cells have planar faces (chords of the circles), so the tets tile the prism over
-    # the annulus between two inscribed 40-gons exactly, up to round-off.
+    # the annulus between two inscribed 30-gons exactly, up to round-off.
     polygon = 0.5 * n * np.sin(2 * np.pi / n) * (r_o**2 - r_i**2) * length
     assert total == pytest.approx(polygon, rel=1e-12)
     # Against the true annulus the chordal polygon loses sin(x)/x, x = 2 pi / n:
-    # 1 - sin x / x ~ x^2 / 6 = 0.41 %; allow 0.5 %.
-    assert total == pytest.approx(np.pi * (r_o**2 - r_i**2) * length, rel=5e-3)
+    # 1 - sin x / x ~ x^2 / 6 = 0.73 %; allow 0.8 %.
+    assert total == pytest.approx(np.pi * (r_o**2 - r_i**2) * length, rel=8e-3)
     assert total < np.pi * (r_o**2 - r_i**2) * length
 
 
@@ -209,7 +209,7 @@ def test_cylinder_surfaces_partition_boundary_and_face_out() -> None:
                                                    "bottom")])
     assert len(parts) == len(boundary)
     assert {tuple(t) for t in parts.tolist()} == {tuple(t) for t in boundary.tolist()}
-    assert len(surfaces["endocardium"]) == len(surfaces["epicardium"]) == 2 * 40 * 9
+    assert len(surfaces["endocardium"]) == len(surfaces["epicardium"]) == 2 * 30 * 9
     expected = {"top": lambda c: np.array([0, 0, 1.0]), "bottom": lambda c: np.array([0, 0, -1.0]),
                 "epicardium": lambda c: np.array([c[0], c[1], 0.0]),
                 "endocardium": lambda c: -np.array([c[0], c[1], 0.0])}

@@ -11,11 +11,11 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
-from oracle import block_mesh, smooth_fibers
 
 from cardiokin.errors import InputError
 from cardiokin.io import SeriesWriter, atomic_path, write_bytes, write_csv, write_json, write_text
 from cardiokin.model import Model
+from oracle import block_mesh, smooth_fibers
 
 
 def leftovers(folder: Path) -> list[Path]:

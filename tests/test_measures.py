@@ -37,7 +37,7 @@ def cavity_walls(drop: tuple[str, ...]) -> NDArray[np.int64]:
     return np.array(tris)
 
 
-def rest_volume(n: int = 40, r: float = 22.5, length_mm: float = 50.0) -> float:
+def rest_volume(n: int = 30, r: float = 22.5, length_mm: float = 50.0) -> float:
     return 0.5 * n * np.sin(2 * np.pi / n) * r**2 * length_mm
 
 
@@ -81,7 +81,7 @@ def test_volume_invariant_under_rigid_motion(seed: int, shift: list[float]) -> N
 def test_boundary_loops_of_endocardium() -> None:
     model = lv_cylinder()
     loops = boundary_loops(model.surfaces["endocardium"])
-    assert sorted(len(loop) for loop in loops) == [40, 40]
+    assert sorted(len(loop) for loop in loops) == [30, 30]
     z = sorted(float(model.points[loop, 2].mean()) for loop in loops)
     assert z == [0.0, 50.0]
 
@@ -100,8 +100,8 @@ def test_cylinder_measures_at_rest() -> None:
     assert m["W"] == pytest.approx(10.0, rel=1e-12)
     assert m["L"] == pytest.approx(50.0, rel=1e-12)
     assert m["S_ext"] == pytest.approx(0.0, abs=1e-12)
-    # The endocardium is an inscribed 40-gon prism with planar lids: exact polygon volume,
-    # which is below pi r^2 L by the chordal factor sin(x)/x, x = 2 pi / 40 (0.41 %).
+    # The endocardium is an inscribed 30-gon prism with planar lids: exact polygon volume,
+    # which is below pi r^2 L by the chordal factor sin(x)/x, x = 2 pi / 30 (0.73 %).
     assert m["V"] == pytest.approx(rest_volume(), rel=1e-12)
     assert m["V"] == pytest.approx(np.pi * 22.5**2 * 50.0, rel=5e-3)
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from oracle import block_mesh, boundary_faces, enclosed_volume, lumped_masses
 
 from cardiokin.errors import CardiokinError, InputError, MeshError
 from cardiokin.model import DEFAULT_DENSITY, Model
+from oracle import block_mesh, boundary_faces, enclosed_volume, lumped_masses
 
 UNIT_TET = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
 

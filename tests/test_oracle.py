@@ -83,11 +83,11 @@ def test_isotropic_weights() -> None:
     points, tets, fibers, masses = mesh()
     regs = o.regions(tets, len(points))
     ws = o.weights(points, regs, fibers, masses, "isotropic")
-    for reg, w in zip(regs, ws):
+    for reg, w in zip(regs, ws, strict=True):
         np.testing.assert_allclose(w, [masses[i] / len(regs[i]) for i in reg])
     # Each vertex's mass is shared out exactly over the regions containing it.
     total = np.zeros(len(points))
-    for reg, w in zip(regs, ws):
+    for reg, w in zip(regs, ws, strict=True):
         total[reg] += w
     np.testing.assert_allclose(total, masses, rtol=1e-14)
 

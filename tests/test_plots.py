@@ -7,7 +7,6 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
-from oracle import block_mesh, boundary_faces
 
 from cardiokin.errors import InputError
 from cardiokin.plots import (
@@ -16,6 +15,7 @@ from cardiokin.plots import (
     plot_rest_shapes,
     rest_shapes_figure,
 )
+from oracle import block_mesh, boundary_faces
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -56,8 +56,8 @@ def test_cylinder_measures_layout_and_units() -> None:
     assert all(ax.get_xlabel() == "time (s)" for ax in axes)
     for ax in axes:
         assert [line.get_label() for line in ax.get_lines()] == list(series)
-    volume = axes[2].get_lines()[0].get_ydata()
-    np.testing.assert_allclose(volume, np.asarray(series["A^mc=0.1"]["V"]) / 1000.0)
+    volume = np.asarray(axes[2].get_lines()[0].get_ydata(), dtype=float)
+    np.testing.assert_allclose(volume, series["A^mc=0.1"]["V"] / 1000.0)
     legend = axes[0].get_legend()
     assert legend is not None and [t.get_text() for t in legend.get_texts()] == list(series)
 
@@ -65,7 +65,8 @@ def test_cylinder_measures_layout_and_units() -> None:
 def test_cylinder_volume_in_mm3() -> None:
     axes = cylinder_measures_figure(cylinder_series(), volume_unit="mm³").get_axes()
     assert "(mm³)" in axes[2].get_ylabel()
-    assert axes[2].get_lines()[0].get_ydata()[0] == pytest.approx(79_500)
+    volume = np.asarray(axes[2].get_lines()[0].get_ydata(), dtype=float)
+    assert volume[0] == pytest.approx(79_500)
 
 
 @pytest.mark.parametrize("series, pattern", [
@@ -77,7 +78,7 @@ def test_cylinder_volume_in_mm3() -> None:
 def test_cylinder_errors(tmp_path: Path, series: dict[str, dict[str, list[float]]],
                          pattern: str) -> None:
     with pytest.raises(InputError, match=pattern):
-        plot_cylinder_measures(series, tmp_path / "x.png")  # type: ignore[arg-type]
+        plot_cylinder_measures(series, tmp_path / "x.png")
     assert not (tmp_path / "x.png").exists()
     assert list(tmp_path.iterdir()) == []
 

@@ -57,8 +57,8 @@ def _as_numeric(name: str, value: Any, error: type[InputError]) -> np.ndarray:
 
 def _check_shape(name: str, arr: np.ndarray, shape: tuple[int | None, ...],
                  what: str, error: type[InputError]) -> None:
-    ok = arr.ndim == len(shape) and all(s is None or s == a for s, a in zip(shape, arr.shape))
-    if not ok:
+    if arr.ndim != len(shape) or any(
+            s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)):
         raise error(f"{name} must have shape {what}, got {arr.shape}")
 
 

@@ -89,8 +89,8 @@ def cylinder_measures_figure(series: Mapping[str, Mapping[str, npt.ArrayLike]],
     colours = matplotlib.colormaps["Reds"](np.linspace(0.45, 0.95, len(series)))
     fig = _figure(14, 3.4)
     axes = fig.subplots(1, 4)
-    for ax, (letter, key, ylabel) in zip(axes, _PANELS):
-        for colour, label in zip(colours, series):
+    for ax, (letter, key, ylabel) in zip(axes, _PANELS, strict=True):
+        for colour, label in zip(colours, series, strict=True):
             t, y = _curve(series, label, key)
             ax.plot(t, y * scale.get(key, 1.0), "--", color=colour, label=label)
         unit = f" ({'mL' if volume_unit == 'mL' else 'mm³'})" if key == "V" else ""
@@ -148,9 +148,11 @@ def rest_shapes_figure(shapes: Mapping[str, tuple[npt.ArrayLike, npt.ArrayLike]]
     every = np.vstack([p for p, _ in checked.values()])
     low, high = every[:, [0, 2]].min(axis=0), every[:, [0, 2]].max(axis=0)
     pad = 0.05 * max(float(np.max(high - low)), 1e-9)
-    fig = _figure(3.2 * len(checked), 3.6)
+    span = np.maximum(high - low, 1e-9)
+    panel_height = float(np.clip(3.2 * span[1] / span[0], 1.0, 5.0)) + 1.2  # room for labels
+    fig = _figure(3.2 * len(checked), panel_height)
     axes = fig.subplots(1, len(checked), squeeze=False)
-    for ax, (name, (pts, tris)) in zip(axes[0], checked.items()):
+    for ax, (name, (pts, tris)) in zip(axes[0], checked.items(), strict=True):
         polygons, shade = _shaded_triangles(pts, tris)
         faces = matplotlib.colormaps["Reds"](0.25 + 0.5 * shade)
         ax.add_collection(PolyCollection(list(polygons), facecolors=faces,

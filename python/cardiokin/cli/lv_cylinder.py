@@ -44,9 +44,9 @@ def add_parser(sub: Any, name: str) -> None:
                    f"(default {DEFAULT_DAMPING:g})")
     p.add_argument("--no-volume-preservation", action="store_true",
                    help="switch off the global volume correction")
-    p.add_argument("--resolution", type=positive_int, nargs=3, default=[3, 40, 10],
+    p.add_argument("--resolution", type=positive_int, nargs=3, default=[4, 30, 10],
                    metavar=("RADIAL", "CIRCUMFERENTIAL", "AXIAL"),
-                   help="vertex counts through the wall, around and along (default 3 40 10 "
+                   help="vertex counts through the wall, around and along (default 4 30 10 "
                    "= 1200 vertices; circumferential must be even)")
     p.add_argument("--curve", metavar="FILE", help="time-contraction curve CSV (phase or "
                    "time, value); default: the paper's Fig. 5A curve")

@@ -39,7 +39,7 @@ class LVCylinderConfig:
     cycle: float = 1.0
     damping: float = DEFAULT_DAMPING
     volume_preservation: bool = True
-    resolution: tuple[int, int, int] = (3, 40, 10)
+    resolution: tuple[int, int, int] = (4, 30, 10)
     curve_file: str | None = None
     write_frames: bool = True
     threads: int = 0

@@ -14,7 +14,7 @@ from cardiokin.model import Model
 
 
 def lv_cylinder(inner_diameter: float = 45.0, wall_thickness: float = 10.0,
-                length: float = 50.0, radial: int = 3, circumferential: int = 40,
+                length: float = 50.0, radial: int = 4, circumferential: int = 30,
                 axial: int = 10, helix_endo: float = 60.0, helix_epi: float = -60.0,
                 transverse: float = 0.0, density: float = 1.06e-3) -> Model:
     """Thick-walled cylinder LV model on the +z axis, bottom at z = 0, top at z = length.
