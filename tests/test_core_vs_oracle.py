@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-import oracle as o
+import cardiokin.oracle as o
+from meshes import block_mesh, smooth_fibers
 
 core: Any = pytest.importorskip("cardiokin._core")
 
@@ -35,8 +36,8 @@ class Scene:
 
 
 def scene(shape: tuple[int, int, int], seed: int) -> Scene:
-    points, tets = o.block_mesh(*shape, spacing=3.0, jitter=0.12, seed=seed)
-    return Scene(points, tets, o.smooth_fibers(points, seed),
+    points, tets = block_mesh(*shape, spacing=3.0, jitter=0.12, seed=seed)
+    return Scene(points, tets, smooth_fibers(points, seed),
                  o.lumped_masses(points, tets, DENSITY))
 
 

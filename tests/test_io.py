@@ -15,7 +15,7 @@ import pytest
 from cardiokin.errors import InputError
 from cardiokin.io import SeriesWriter, atomic_path, write_bytes, write_csv, write_json, write_text
 from cardiokin.model import Model
-from oracle import block_mesh, smooth_fibers
+from meshes import block_mesh, smooth_fibers
 
 
 def leftovers(folder: Path) -> list[Path]:

@@ -103,7 +103,7 @@ def test_cylinder_measures_at_rest() -> None:
     # The endocardium is an inscribed 30-gon prism with planar lids: exact polygon volume,
     # which is below pi r^2 L by the chordal factor sin(x)/x, x = 2 pi / 30 (0.73 %).
     assert m["V"] == pytest.approx(rest_volume(), rel=1e-12)
-    assert m["V"] == pytest.approx(np.pi * 22.5**2 * 50.0, rel=5e-3)
+    assert m["V"] == pytest.approx(np.pi * 22.5**2 * 50.0, rel=8e-3)  # the 0.73 % chordal loss
 
 
 def twist(points: NDArray[np.float64], total_deg: float, height: float) -> NDArray[np.float64]:

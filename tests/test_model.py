@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 
 from cardiokin.errors import CardiokinError, InputError, MeshError
 from cardiokin.model import DEFAULT_DENSITY, Model
-from oracle import block_mesh, boundary_faces, enclosed_volume, lumped_masses
+from cardiokin.oracle import boundary_faces, enclosed_volume, lumped_masses
+from meshes import block_mesh
 
 UNIT_TET = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
 

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-import oracle as o
+import cardiokin.oracle as o
+from meshes import block_mesh, smooth_fibers
 
 finite = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
 unit_vectors = arrays(np.float64, 3, elements=finite).filter(
@@ -24,8 +25,8 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
 
 def mesh(nx: int = 2, ny: int = 2, nz: int = 2, seed: int = 0
          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    points, tets = o.block_mesh(nx, ny, nz, spacing=2.0, jitter=0.1, seed=seed)
-    return points, tets, o.smooth_fibers(points, seed), o.lumped_masses(points, tets, 1e-3)
+    points, tets = block_mesh(nx, ny, nz, spacing=2.0, jitter=0.1, seed=seed)
+    return points, tets, smooth_fibers(points, seed), o.lumped_masses(points, tets, 1e-3)
 
 
 def still(solver: o.OracleSolver, contraction: float = 0.0, steps: int = 1, **kw: object) -> None:
@@ -56,7 +57,7 @@ def test_regions_are_symmetric_sorted_and_contain_self() -> None:
 
 
 def test_block_volume_and_masses() -> None:
-    points, tets = o.block_mesh(2, 3, 1, spacing=1.5)
+    points, tets = block_mesh(2, 3, 1, spacing=1.5)
     assert o.tissue_volume(points, tets) == pytest.approx(6 * 1.5**3, rel=1e-13)
     masses = o.lumped_masses(points, tets, 2e-3)
     assert masses.sum() == pytest.approx(2e-3 * 6 * 1.5**3, rel=1e-13)
@@ -104,7 +105,7 @@ def test_anisotropic_weights_on_single_tet() -> None:
 
 
 def test_anisotropic_weight_at_mass_centre_uses_one_third() -> None:
-    points, tets = o.block_mesh(2, 2, 2)  # no jitter: vertex 13 is its region's mass centre
+    points, tets = block_mesh(2, 2, 2)  # no jitter: vertex 13 is its region's mass centre
     masses = np.ones(len(points))
     regs = o.regions(tets, len(points))
     fibers = np.tile([0.0, 0.0, 1.0], (len(points), 1))
@@ -240,7 +241,7 @@ def test_fixed_axes_do_not_move() -> None:
 
 
 def test_contraction_shortens_along_fibres() -> None:
-    points, tets = o.block_mesh(3, 2, 2, spacing=2.0)
+    points, tets = block_mesh(3, 2, 2, spacing=2.0)
     fibers = np.tile([1.0, 0.0, 0.0], (len(points), 1))
     solver = o.OracleSolver(points, tets, fibers, o.lumped_masses(points, tets, 1e-3))
     still(solver, contraction=1.0, steps=10, damping=1.0, stiffness_iterations=10)
@@ -296,10 +297,10 @@ def test_volume_preserved_through_contraction() -> None:
 
 
 def test_block_mesh_is_generic_and_positive() -> None:
-    points, tets = o.block_mesh(2, 2, 2, jitter=0.15, seed=9)
+    points, tets = block_mesh(2, 2, 2, jitter=0.15, seed=9)
     assert points.shape == (27, 3) and tets.shape == (48, 4)
     assert all(o.tet_volume(*(points[i] for i in t)) > 0 for t in tets)
-    fibers = o.smooth_fibers(points)
+    fibers = smooth_fibers(points)
     np.testing.assert_allclose(np.linalg.norm(fibers, axis=1), 1.0)
 
 

@@ -102,7 +102,8 @@ def oracle_ratio(rows: Sequence[BenchRow]) -> float | None:
     return o.ms_per_frame / core[0].ms_per_frame if core else None
 
 
-HEADER = "| solver | vertices | pairs/vertex | M | threads | ms/frame | frames/s | bytes/vertex | setup s |"
+HEADER = ("| solver | vertices | pairs/vertex | M | threads | ms/frame | frames/s | bytes/vertex "
+          "| setup s |")
 
 
 def format_row(r: BenchRow) -> str:

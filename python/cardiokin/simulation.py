@@ -85,7 +85,8 @@ class Simulation:
         self.stiffness_iterations = int(stiffness_iterations)
         self.weights: Weights = weights
         self.damping = float(damping)
-        self.gravity = tuple(float(g) for g in gravity)
+        gx, gy, gz = (float(g) for g in gravity)
+        self.gravity = (gx, gy, gz)
         self.volume_preservation = bool(volume_preservation)
         self.activation_delay = _delays(activation_delay, model.n_vertices)
         self.time = 0.0

@@ -68,7 +68,7 @@ def beat(model: Model, config: LVCylinderConfig, max_contraction: float,
                      weights=config.weights, damping=config.damping,
                      volume_preservation=config.volume_preservation, threads=config.threads)
     for name in MEASURES:
-        sim.add_measure(name, lambda x, name=name: cylinder_measures(x, model)[name])
+        sim.add_measure(name, _cylinder_measure(model, name))
     writer = SeriesWriter(out_dir, model) if out_dir is not None else None
     try:
         on_frame = None
@@ -83,6 +83,10 @@ def beat(model: Model, config: LVCylinderConfig, max_contraction: float,
         if writer is not None:
             writer.close()
     return rec, sim
+
+
+def _cylinder_measure(model: Model, name: str) -> Callable[[np.ndarray], float]:
+    return lambda x: cylinder_measures(x, model)[name]
 
 
 def summarize(rec: Recording) -> dict[str, float]:

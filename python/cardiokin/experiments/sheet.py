@@ -37,7 +37,7 @@ class SheetConfig:
 
 
 def hang(fibers: str, config: SheetConfig) -> tuple[np.ndarray, np.ndarray, int, Any]:
-    """Lets the sheet hang until at rest; returns (rest positions, sag per vertex, frames, model)."""
+    """Hangs the sheet until at rest: (positions mm, sag per vertex mm, frames, model)."""
     model = thick_sheet(spacing=config.spacing, fibers=fibers)
     never = ContractionCurve.piecewise_linear([0.0, 1.0], [0.0, 0.0])
     sim = Simulation(model, max_contraction=0.0, curve=never, dt=config.dt,
@@ -48,8 +48,9 @@ def hang(fibers: str, config: SheetConfig) -> tuple[np.ndarray, np.ndarray, int,
     sim.fix(model.vertex_groups["top_band"])
     previous = sim.positions
     frames = 0
-    for frames in range(1, config.max_frames + 1):
+    while frames < config.max_frames:
         sim.step()
+        frames += 1
         x = sim.positions
         if np.abs(x - previous).max() < config.rest_tolerance_mm:
             break
