@@ -8,6 +8,7 @@
 
 pub mod contraction;
 pub mod error;
+pub mod lanes;
 pub mod linalg;
 mod parallel;
 pub mod regions;

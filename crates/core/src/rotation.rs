@@ -11,12 +11,14 @@
 //! quaternion always gives an orthonormal R with det +1, reflections and degenerate inputs
 //! included.
 
-use crate::linalg::{det, frobenius, Mat3, IDENTITY};
+use crate::lanes::{lane, F64x4, Real, LANES};
+use crate::linalg::{frobenius, Mat3, IDENTITY};
 
 type Mat4 = [[f64; 4]; 4];
 
 /// Horn's matrix N with qᵀ N q = tr(R(q)ᵀ A) for unit quaternions q = (w, x, y, z).
-fn horn_matrix(a: &Mat3) -> Mat4 {
+#[inline(always)]
+fn horn_matrix<T: Real>(a: &[[T; 3]; 3]) -> [[T; 4]; 4] {
     // S = Aᵀ in Horn's notation (S_xy = Σ rest_x current_y).
     let s = |i: usize, j: usize| a[j][i];
     let (sxx, sxy, sxz) = (s(0, 0), s(0, 1), s(0, 2));
@@ -32,33 +34,54 @@ fn horn_matrix(a: &Mat3) -> Mat4 {
 
 /// Coefficients (e2, e3, e4) of det(λI − N) = λ⁴ + e2 λ² − e3 λ + e4 for N = horn_matrix(A):
 /// e2 = −2‖A‖², e3 = 8 det A (both closed forms), e4 = det N by complementary 2×2 minors.
-fn characteristic(a: &Mat3, n: &Mat4) -> (f64, f64, f64) {
-    let e2 = -2.0 * frobenius(a).powi(2);
-    let e3 = 8.0 * det(a);
+#[inline(always)]
+fn characteristic<T: Real>(a: &[[T; 3]; 3], n: &[[T; 4]; 4]) -> (T, T, T) {
+    let mut norm2 = T::splat(0.0);
+    for row in a {
+        for &x in row {
+            norm2 = norm2 + x * x;
+        }
+    }
+    let det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
     let m = |r0: usize, r1: usize, c0: usize, c1: usize| n[r0][c0] * n[r1][c1] - n[r0][c1] * n[r1][c0];
     let e4 = m(0, 1, 0, 1) * m(2, 3, 2, 3) - m(0, 1, 0, 2) * m(2, 3, 1, 3)
         + m(0, 1, 0, 3) * m(2, 3, 1, 2)
         + m(0, 1, 1, 2) * m(2, 3, 0, 3)
         - m(0, 1, 1, 3) * m(2, 3, 0, 2)
         + m(0, 1, 2, 3) * m(2, 3, 0, 1);
-    (e2, e3, e4)
+    (T::splat(-2.0) * norm2, T::splat(8.0) * det, e4)
 }
 
-/// Largest eigenvalue λ of a traceless symmetric N by Newton from the upper bound `upper`
-/// (monotone: every root of P′ and P″ lies below the top root of the real-rooted P), and
-/// P′(λ) = Π_{k≠top} (λ − λ_k), the product of the spectral gaps.
-fn top_eigenvalue((e2, e3, e4): (f64, f64, f64), upper: f64) -> (f64, f64) {
-    let mut lambda = upper;
-    let mut dp = 0.0;
-    for _ in 0..100 {
-        let p = ((lambda * lambda + e2) * lambda - e3) * lambda + e4;
-        dp = (4.0 * lambda * lambda + 2.0 * e2) * lambda - e3;
-        if dp.is_nan() || dp <= 0.0 {
-            break;
-        }
-        let step = p / dp;
-        lambda -= step;
-        if step.abs() <= 1e-15 * upper {
+/// One Newton step on P(λ) = λ⁴ + e2 λ² − e3 λ + e4 towards its top root from above
+/// (monotone: every root of P′ and P″ lies below the top root of the real-rooted P).
+/// Returns (λ, P′ at the λ stepped from, converged).
+#[inline(always)]
+fn newton_step((e2, e3, e4): (f64, f64, f64), lambda: f64) -> (f64, f64, bool) {
+    let p = ((lambda * lambda + e2) * lambda - e3) * lambda + e4;
+    let dp = (4.0 * lambda * lambda + 2.0 * e2) * lambda - e3;
+    if dp.is_nan() || dp <= 0.0 {
+        return (lambda, dp, true);
+    }
+    let step = p / dp;
+    let next = lambda - step;
+    // Quadratic convergence: the error left after this step is about step² P″/(2P′). Stop
+    // once that is below round-off, or when the step is itself round-off (tiny or negative).
+    let ddp = 12.0 * lambda * lambda + 2.0 * e2;
+    let tolerance = 1e-16 * next.abs().max(1e-3);
+    (next, dp, step <= 1e-15 * next.abs().max(1e-3) || step * step * ddp <= 2.0 * dp * tolerance)
+}
+
+const MAX_NEWTON_STEPS: usize = 100;
+
+/// Top eigenvalue λ of N from an upper bound, and P′(λ) = Π_{k≠top}(λ − λ_k), the product of
+/// the spectral gaps.
+fn top_eigenvalue(coefficients: (f64, f64, f64), upper: f64) -> (f64, f64) {
+    let (mut lambda, mut dp) = (upper, 0.0);
+    for _ in 0..MAX_NEWTON_STEPS {
+        let (next, slope, done) = newton_step(coefficients, lambda);
+        (lambda, dp) = (next, slope);
+        if done {
             break;
         }
     }
@@ -66,7 +89,8 @@ fn top_eigenvalue((e2, e3, e4): (f64, f64, f64), upper: f64) -> (f64, f64) {
 }
 
 /// Column `c` of adj(P) for symmetric P: the cofactors of the rows other than c.
-fn adjugate_column(p: &Mat4, c: usize) -> [f64; 4] {
+#[inline(always)]
+fn adjugate_column<T: Real>(p: &[[T; 4]; 4], c: usize) -> [T; 4] {
     let rows: [usize; 3] = match c {
         0 => [1, 2, 3],
         1 => [0, 2, 3],
@@ -82,28 +106,37 @@ fn adjugate_column(p: &Mat4, c: usize) -> [f64; 4] {
     let d1 = r0[0] * m23 - r0[2] * m03 + r0[3] * m02;
     let d2 = r0[0] * m13 - r0[1] * m03 + r0[3] * m01;
     let d3 = r0[0] * m12 - r0[1] * m02 + r0[2] * m01;
-    let sign = if c.is_multiple_of(2) { 1.0 } else { -1.0 };
-    [sign * d0, -sign * d1, sign * d2, -sign * d3]
+    if c.is_multiple_of(2) {
+        [d0, -d1, d2, -d3]
+    } else {
+        [-d0, d1, -d2, d3]
+    }
 }
 
-/// Eigenvector of the top eigenvalue from adj(N − λI) = P′(λ) v vᵀ, or None when the gap
-/// product P′(λ) is too small to trust (a (nearly) repeated top eigenvalue).
-fn adjugate_eigenvector(n: &Mat4, lambda: f64, gaps: f64) -> Option<[f64; 4]> {
-    // With ‖A‖_F = 1 the gaps are O(1); below 1e-6 cancellation would cost more digits than
-    // the Jacobi solver loses.
-    if gaps.is_nan() || gaps <= 1e-6 {
-        return None;
-    }
+#[inline(always)]
+fn shifted<T: Real>(n: &[[T; 4]; 4], lambda: T) -> [[T; 4]; 4] {
     let mut p = *n;
     for (i, row) in p.iter_mut().enumerate() {
-        row[i] -= lambda;
+        row[i] = row[i] - lambda;
     }
-    // Column c has norm P′(λ)|v_c| and some |v_c| ≥ 1/2: take the first that is large enough.
+    p
+}
+
+/// With ‖A‖_F = 1 the gaps are O(1); below 1e-6 cancellation in the adjugate would cost more
+/// digits than the Jacobi solver loses.
+fn gaps_too_small(gaps: f64) -> bool {
+    gaps.is_nan() || gaps <= 1e-6
+}
+
+/// The eigenvector from adj(N − λI) = P′(λ) v vᵀ: column c has norm P′(λ)|v_c| and some
+/// |v_c| ≥ 1/2, so take the first column that is large enough (else the largest).
+/// `column(c)` yields column c; None when it cannot be normalised.
+fn pick_adjugate_column(gaps: f64, column: impl Fn(usize) -> [f64; 4]) -> Option<[f64; 4]> {
     let mut best = [0.0; 4];
     let mut best_norm2 = 0.0;
     for c in 0..4 {
-        let col = adjugate_column(&p, c);
-        let n2: f64 = col.iter().map(|x| x * x).sum();
+        let col = column(c);
+        let n2 = ((col[0] * col[0] + col[1] * col[1]) + col[2] * col[2]) + col[3] * col[3];
         if n2 > best_norm2 {
             best_norm2 = n2;
             best = col;
@@ -190,22 +223,101 @@ pub fn quaternion_to_matrix(q: [f64; 4]) -> Mat3 {
 
 /// The proper rotation R maximising tr(Rᵀ A); the identity for a zero or non-finite A.
 pub fn nearest_rotation(a: &Mat3) -> Mat3 {
-    let scale = frobenius(a);
-    if !(scale.is_finite() && scale > 1e-300) {
-        return IDENTITY;
+    nearest_rotation_warm(a, f64::NAN).0
+}
+
+/// λ_max(N) ≤ σ1 + σ2 + σ3 ≤ √3 ‖A‖_F = √3 after normalisation.
+const SPECTRAL_BOUND: f64 = 1.732_050_807_568_877_2;
+
+/// `guess` nudged up, if Budan–Fourier proves it an upper bound of the spectrum (P and all
+/// its derivatives positive there); else the bound √3.
+fn newton_start((e2, e3, e4): (f64, f64, f64), guess: f64) -> f64 {
+    let x = (guess + 1e-4).min(SPECTRAL_BOUND);
+    let p = ((x * x + e2) * x - e3) * x + e4;
+    let dp = (4.0 * x * x + 2.0 * e2) * x - e3;
+    let ddp = 12.0 * x * x + 2.0 * e2;
+    if x > 0.0 && p > 0.0 && dp > 0.0 && ddp > 0.0 {
+        x
+    } else {
+        SPECTRAL_BOUND
     }
-    // Normalising makes every threshold below scale-free and keeps the quartic far from overflow.
-    let an = a.map(|row| row.map(|x| x / scale));
+}
+
+/// `1/‖A‖_F` for a usable A, None for a zero or non-finite one.
+fn normaliser(a: &Mat3) -> Option<f64> {
+    let scale = frobenius(a);
+    (scale.is_finite() && scale > 1e-300).then(|| 1.0 / scale)
+}
+
+/// As `nearest_rotation`, with a guess of the top eigenvalue of N(A/‖A‖) (the value returned
+/// for a nearby A, e.g. the same region one iteration earlier); the guess only shortens the
+/// Newton run. Returns (R, eigenvalue).
+pub fn nearest_rotation_warm(a: &Mat3, guess: f64) -> (Mat3, f64) {
+    let Some(inv) = normaliser(a) else {
+        return (IDENTITY, f64::NAN);
+    };
+    // Normalising makes every threshold scale-free and keeps the quartic far from overflow.
+    let an = a.map(|row| row.map(|x| x * inv));
     let n = horn_matrix(&an);
-    let (lambda, gaps) = top_eigenvalue(characteristic(&an, &n), 3f64.sqrt());
-    let q = adjugate_eigenvector(&n, lambda, gaps).unwrap_or_else(|| jacobi_top_eigenvector(&n));
-    quaternion_to_matrix(q)
+    let coefficients = characteristic(&an, &n);
+    let (lambda, gaps) = top_eigenvalue(coefficients, newton_start(coefficients, guess));
+    let p = shifted(&n, lambda);
+    let q = if gaps_too_small(gaps) {
+        None
+    } else {
+        pick_adjugate_column(gaps, |c| adjugate_column(&p, c))
+    };
+    (
+        quaternion_to_matrix(q.unwrap_or_else(|| jacobi_top_eigenvector(&n))),
+        lambda,
+    )
+}
+
+/// `nearest_rotation_warm` for four matrices at once, lane by lane bit-identical to it.
+pub fn nearest_rotations(a: &[Mat3; LANES], guess: [f64; LANES]) -> ([Mat3; LANES], [f64; LANES]) {
+    let inv: [Option<f64>; LANES] = std::array::from_fn(|l| normaliser(&a[l]));
+    let an: [[F64x4; 3]; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| F64x4(std::array::from_fn(|l| a[l][i][j] * inv[l].unwrap_or(0.0))))
+    });
+    let n = horn_matrix(&an);
+    let (e2, e3, e4) = characteristic(&an, &n);
+    let coefficients = |l: usize| (e2.0[l], e3.0[l], e4.0[l]);
+    let mut lambda: [f64; LANES] = std::array::from_fn(|l| newton_start(coefficients(l), guess[l]));
+    let mut gaps = [0.0; LANES];
+    let mut active = [true; LANES];
+    // Interleaving the four Newton chains hides their division latency.
+    for _ in 0..MAX_NEWTON_STEPS {
+        for l in 0..LANES {
+            if active[l] {
+                let (next, slope, done) = newton_step(coefficients(l), lambda[l]);
+                (lambda[l], gaps[l], active[l]) = (next, slope, !done);
+            }
+        }
+        if !active.iter().any(|&a| a) {
+            break;
+        }
+    }
+    let p = shifted(&n, F64x4(lambda));
+    let columns: [[F64x4; 4]; 4] = std::array::from_fn(|c| adjugate_column(&p, c));
+    let rotations = std::array::from_fn(|l| {
+        if inv[l].is_none() {
+            return IDENTITY;
+        }
+        let q = if gaps_too_small(gaps[l]) {
+            None
+        } else {
+            pick_adjugate_column(gaps[l], |c| columns[c].map(|x| x.0[l]))
+        };
+        quaternion_to_matrix(q.unwrap_or_else(|| jacobi_top_eigenvector(&lane(&n, l))))
+    });
+    let eigenvalues = std::array::from_fn(|l| if inv[l].is_some() { lambda[l] } else { f64::NAN });
+    (rotations, eigenvalues)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linalg::{mat_mul, transpose};
+    use crate::linalg::{det, mat_mul, transpose};
 
     fn assert_rotation(r: &Mat3) {
         let rtr = mat_mul(&transpose(r), r);
@@ -255,6 +367,38 @@ mod tests {
         ];
         for a in cases.iter() {
             assert_rotation(&nearest_rotation(a));
+        }
+    }
+
+    #[test]
+    fn four_lanes_match_the_scalar_path_bit_for_bit() {
+        let mut state = 0x9E3779B97F4A7C15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state as f64 / u64::MAX as f64) * 2.0 - 1.0
+        };
+        for round in 0..500 {
+            let mut a: [Mat3; LANES] = std::array::from_fn(|_| {
+                [
+                    [next(), next(), next()],
+                    [next(), next(), next()],
+                    [next(), next(), next()],
+                ]
+            });
+            a[round % LANES] = match round % 3 {
+                0 => [[0.0; 3]; 3],
+                1 => [[1.0, 2.0, 0.0], [2.0, 4.0, 0.0], [0.0, 0.0, 0.0]],
+                _ => [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            };
+            let guess: [f64; LANES] = std::array::from_fn(|l| if l == 1 { f64::NAN } else { 1.0 + 0.3 * next() });
+            let (r, e) = nearest_rotations(&a, guess);
+            for l in 0..LANES {
+                let (rs, es) = nearest_rotation_warm(&a[l], guess[l]);
+                assert_eq!(r[l], rs);
+                assert!(e[l] == es || (e[l].is_nan() && es.is_nan()));
+            }
         }
     }
 

@@ -3,10 +3,11 @@
 
 use crate::contraction::{contraction_tensor, fiber_scaling};
 use crate::error::{input, CoreError};
+use crate::lanes::LANES;
 use crate::linalg::{add, is_finite3, mat_mul, mat_vec, norm, scale, sub, tet_volume, Mat3, Vec3};
 use crate::parallel::Pool;
 use crate::regions::Regions;
-use crate::rotation::nearest_rotation;
+use crate::rotation::{nearest_rotation_warm, nearest_rotations};
 use crate::volume::{correction_step, tissue_volume, Boundary};
 use crate::weights::{region_weights, WeightModel};
 
@@ -89,11 +90,24 @@ struct Setup {
     rest_volume: f64,
 }
 
-/// The result of one region's shape matching: g_i^r = b (x0_i − c0_r) + c.
-#[derive(Clone, Copy, Default)]
+/// The result of one region's shape matching as an affine map of the rest positions:
+/// g_i^r = R T (x0_i − c0_r) + c_r = `linear` x0_i + `offset` (eq. 6).
+#[derive(Clone, Copy)]
 struct RegionFit {
-    rotated_tensor: Mat3,
-    centre: Vec3,
+    linear: Mat3,
+    offset: Vec3,
+    /// Top eigenvalue of the normalised Horn matrix, the warm start of the next fit.
+    eigenvalue: f64,
+}
+
+impl Default for RegionFit {
+    fn default() -> Self {
+        RegionFit {
+            linear: [[0.0; 3]; 3],
+            offset: [0.0; 3],
+            eigenvalue: f64::NAN,
+        }
+    }
 }
 
 pub struct Solver {
@@ -269,12 +283,25 @@ impl Solver {
         });
     }
 
-    /// Eq. 3–6 for every region, from the current `shape`.
+    /// Eq. 3–6 for every region, from the current `shape`, four regions per rotation call.
     fn match_regions(&mut self) {
         let (s, shape, tensors) = (&self.setup, &self.shape, &self.tensors);
         self.pool.for_chunks(&mut self.fits, |first, out| {
-            for (k, fit) in out.iter_mut().enumerate() {
-                *fit = match_region(s, shape, &tensors[first + k], first + k);
+            for (k, group) in out.chunks_mut(LANES).enumerate() {
+                let r0 = first + k * LANES;
+                if group.len() < LANES {
+                    for (l, fit) in group.iter_mut().enumerate() {
+                        *fit = match_region(s, shape, &tensors[r0 + l], r0 + l, fit.eigenvalue);
+                    }
+                    continue;
+                }
+                let moments: [(Mat3, Vec3); LANES] =
+                    std::array::from_fn(|l| region_moment(s, shape, &tensors[r0 + l], r0 + l));
+                let guesses = std::array::from_fn(|l| group[l].eigenvalue);
+                let (rotations, eigenvalues) = nearest_rotations(&moments.map(|m| m.0), guesses);
+                for (l, fit) in group.iter_mut().enumerate() {
+                    *fit = region_fit(s, &tensors[r0 + l], r0 + l, &rotations[l], moments[l].1, eigenvalues[l]);
+                }
             }
         });
     }
@@ -288,9 +315,8 @@ impl Solver {
                 let x0 = s.rest[i];
                 let mut acc = [0.0; 3];
                 for slot in s.regions.range(i) {
-                    let r = s.regions.members[slot] as usize;
-                    let fit = &fits[r];
-                    let goal = add(mat_vec(&fit.rotated_tensor, sub(x0, s.rest_centre[r])), fit.centre);
+                    let fit = &fits[s.regions.members[slot] as usize];
+                    let goal = add(mat_vec(&fit.linear, x0), fit.offset);
                     acc = add(acc, scale(goal, s.blend[slot]));
                 }
                 *g = acc;
@@ -350,14 +376,20 @@ impl Solver {
 }
 
 /// Shape matching of region r (eq. 3–6): centre c_r, moment A = Σ w (y_i − c)(T q_i)ᵀ, R(A).
+fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize, eigenvalue_guess: f64) -> RegionFit {
+    let (moment, centre) = region_moment(s, y, tensor, r);
+    let (rotation, eigenvalue) = nearest_rotation_warm(&moment, eigenvalue_guess);
+    region_fit(s, tensor, r, &rotation, centre, eigenvalue)
+}
+
+/// The moment matrix A_r = Σ w (y_i − c)(T q_i)ᵀ of eq. 5 and the current centre c_r (eq. 4).
 #[inline]
-fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> RegionFit {
-    let range = s.regions.range(r);
+fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3) {
     let anchor = y[r];
     let c0 = s.rest_centre[r];
     let mut sum = [0.0; 3];
     let mut m = [[0.0; 3]; 3];
-    for slot in range {
+    for slot in s.regions.range(r) {
         let i = s.regions.members[slot] as usize;
         let w = s.weights[slot];
         // Relative to the region's own vertex to keep the products well-conditioned; the shift
@@ -372,11 +404,17 @@ fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> RegionFit {
         }
     }
     let centre = add(anchor, scale(sum, s.inv_weight_sum[r]));
-    let moment = mat_mul(&m, tensor);
-    let rotation = nearest_rotation(&moment);
+    (mat_mul(&m, tensor), centre)
+}
+
+/// g_i^r = R T (x0_i − c0_r) + c_r as an affine map of x0_i (eq. 6).
+#[inline]
+fn region_fit(s: &Setup, tensor: &Mat3, r: usize, rotation: &Mat3, centre: Vec3, eigenvalue: f64) -> RegionFit {
+    let linear = mat_mul(rotation, tensor);
     RegionFit {
-        rotated_tensor: mat_mul(&rotation, tensor),
-        centre,
+        linear,
+        offset: sub(centre, mat_vec(&linear, s.rest_centre[r])),
+        eigenvalue,
     }
 }
 

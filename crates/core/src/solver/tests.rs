@@ -243,10 +243,10 @@ fn bad_input_is_an_error_naming_it() {
 fn rotations_of_a_contracting_solve_are_proper() {
     let s = solver(WeightModel::Anisotropic, 1);
     let t = contraction_tensor([0.0, 0.6, 0.8], 0.6);
-    let fit = match_region(&s.setup, &s.positions, &t, 10);
-    // rotated_tensor = R T, so R = (R T) T⁻¹ must be a rotation.
+    let fit = match_region(&s.setup, &s.positions, &t, 10, f64::NAN);
+    // linear = R T, so R = (R T) T⁻¹ must be a rotation.
     let inv_t = contraction_tensor([0.0, 0.6, 0.8], 1.0 / 0.6);
-    let r = mat_mul(&fit.rotated_tensor, &inv_t);
+    let r = mat_mul(&fit.linear, &inv_t);
     let rtr = mat_mul(&transpose(&r), &r);
     assert!((det(&r) - 1.0).abs() < 1e-12 && (rtr[0][0] - 1.0).abs() < 1e-12);
 }
