@@ -176,7 +176,7 @@ def test_excluded_labels_never_contract(layered: Model) -> None:
         assert np.all(c[labels == 1] == 1.0)
 
 
-def test_excluded_regions_stay_at_rest_scale(layered: Model) -> None:
+def test_excluding_every_label_keeps_the_rest_shape(layered: Model) -> None:
     """Excluding every label makes the beat a no-op: the shape stays the rest shape."""
     sim = Simulation(layered, curve=constant(1.0), excluded_labels=(0, 1, 2), dt=0.1)
     sim.run(0.5)

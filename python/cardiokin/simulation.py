@@ -75,6 +75,7 @@ class Simulation:
         threads: int = 0,
     ) -> None:
         _check_parameters(max_contraction, cycle, dt, stiffness_iterations, damping)
+        _check_runtime(gravity, threads)
         self.model = model
         self.max_contraction = float(max_contraction)
         self.curve = curve if curve is not None else ContractionCurve.paper_fig5a()
@@ -105,8 +106,12 @@ class Simulation:
 
     def fix(self, vertices: npt.ArrayLike, axes: str = "xyz") -> None:
         """Holds the given axes of the given vertices where they are now."""
-        mask = np.zeros((self.model.n_vertices, 3), dtype=bool)
-        index = np.asarray(vertices, dtype=np.int64)
+        n = self.model.n_vertices
+        mask = np.zeros((n, 3), dtype=bool)
+        index = np.asarray(vertices, dtype=np.int64).ravel()
+        bad = index[(index < 0) | (index >= n)]
+        if bad.size:
+            raise InputError(f"cannot fix vertex {bad[0]}: the model has {n} vertices")
         for axis in axes:
             if axis not in "xyz":
                 raise InputError(f"axes must be letters of 'xyz', got {axes!r}")
@@ -116,6 +121,8 @@ class Simulation:
     def set_forces(self, forces: npt.ArrayLike) -> None:
         """External forces (µN), one row per vertex, kept until changed."""
         f = np.asarray(forces, dtype=np.float64)
+        if f.shape != (self.model.n_vertices, 3):
+            raise InputError(f"forces must have shape ({self.model.n_vertices}, 3), got {f.shape}")
         try:
             self._solver.set_forces(f)
         except ValueError as exc:
@@ -233,6 +240,14 @@ def _check_parameters(max_contraction: float, cycle: float, dt: float, iteration
         raise InputError(f"stiffness_iterations (M) must be a whole number >= 1, got {iterations}")
     if not 0.0 <= damping <= 1.0:
         raise InputError(f"damping must be in [0, 1], got {damping}")
+
+
+def _check_runtime(gravity: tuple[float, float, float], threads: int) -> None:
+    g = np.asarray(gravity, dtype=np.float64)
+    if g.shape != (3,) or not np.isfinite(g).all():
+        raise InputError(f"gravity must be 3 finite numbers in mm/s², got {gravity}")
+    if int(threads) != threads or threads < 0:
+        raise InputError(f"threads must be a whole number >= 0 (0: all cores), got {threads}")
 
 
 def _delays(delay: npt.ArrayLike | None, n: int) -> FloatArray:

@@ -243,10 +243,15 @@ fn newton_start((e2, e3, e4): (f64, f64, f64), guess: f64) -> f64 {
     }
 }
 
-/// `1/‖A‖_F` for a usable A, None for a zero or non-finite one.
+/// `1/‖A‖_F` for a usable A, None for a zero or non-finite one. The norm is taken of A scaled
+/// by its largest entry, so that squaring neither overflows nor underflows at any magnitude.
 fn normaliser(a: &Mat3) -> Option<f64> {
-    let scale = frobenius(a);
-    (scale.is_finite() && scale > 1e-300).then(|| 1.0 / scale)
+    let largest = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    if !(largest.is_finite() && largest > 0.0) || a.iter().flatten().any(|x| x.is_nan()) {
+        return None;
+    }
+    let unit = a.map(|row| row.map(|x| x / largest));
+    Some(1.0 / frobenius(&unit) / largest)
 }
 
 /// As `nearest_rotation`, with a guess of the top eigenvalue of N(A/‖A‖) (the value returned

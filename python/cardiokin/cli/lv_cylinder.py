@@ -8,6 +8,7 @@ from typing import Any
 from cardiokin.cli._common import (
     ProgressBars,
     max_contraction,
+    non_negative_int,
     positive_float,
     positive_int,
     print_json,
@@ -51,7 +52,8 @@ def add_parser(sub: Any, name: str) -> None:
     p.add_argument("--curve", metavar="FILE", help="time-contraction curve CSV (phase or "
                    "time, value); default: the paper's Fig. 5A curve")
     p.add_argument("--no-frames", action="store_true", help="skip the VTU/PVD frames")
-    p.add_argument("--threads", type=int, default=0, help="solver threads (0: all cores)")
+    p.add_argument("--threads", type=non_negative_int, default=0,
+                   help="solver threads (0: all cores)")
     p.add_argument("--out", default="out/lv-cylinder", metavar="DIR",
                    help="output folder (default out/lv-cylinder)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from cardiokin.cli._common import ProgressBars, print_json
+from cardiokin.cli._common import ProgressBars, non_negative_int, print_json
 from cardiokin.experiments.sheet import FIBER_CASES, SheetConfig, run_sheet
 
 HELP = "hang the 100 x 100 x 20 mm sheet (Fig. 3) with its top band fixed and report the sag"
@@ -18,7 +18,8 @@ def add_parser(sub: Any, name: str) -> None:
                    help="fibre directions to compare (default: all three)")
     p.add_argument("--spacing", type=float, default=5.0, metavar="MM",
                    help="mesh spacing in mm (default 5)")
-    p.add_argument("--threads", type=int, default=0, help="solver threads (0: all cores)")
+    p.add_argument("--threads", type=non_negative_int, default=0,
+                   help="solver threads (0: all cores)")
     p.add_argument("--out", default="out/sheet", metavar="DIR", help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
