@@ -83,7 +83,8 @@ def test_lv_cylinder_run_json(lv_run: tuple[Path, int, str, str]) -> None:
     assert run["config"]["resolution"] == [3, 16, 5]
     assert run["config"]["write_frames"] is True
     assert run["vertices"] == 240 and run["tets"] == 640
-    assert run["curve"] == ContractionCurve.paper_fig5a().to_dict()
+    assert run["simulation"]["curve"] == ContractionCurve.paper_fig5a().to_dict()
+    assert run["simulation"]["threads"] >= 1  # the count actually used, not the request
 
 
 def test_lv_cylinder_summary(lv_run: tuple[Path, int, str, str]) -> None:
@@ -185,7 +186,7 @@ def test_lv_cylinder_curve_file(tmp_path: Path) -> None:
     assert code == 0
     run = read_json(out / "run.json")
     assert run["config"]["curve_file"] == str(curve)
-    assert run["curve"] == {"kind": "linear", "phases": [0.0, 0.2, 0.6, 1.0],
+    assert run["simulation"]["curve"] == {"kind": "linear", "phases": [0.0, 0.2, 0.6, 1.0],
                             "values": [0.0, 1.0, 1.0, 0.0]}
     with open(out / "timeseries.csv", newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
@@ -254,13 +255,12 @@ def test_lv_cylinder_dt_longer_than_the_cycle(tmp_path: Path) -> None:
     assert "dt" in stderr and "cycle" in stderr
 
 
-@pytest.mark.xfail(reason="--threads is a plain int: -1 reaches the core's usize conversion "
-                   "and escapes main() as an OverflowError traceback instead of exit 2",
-                   strict=True, raises=OverflowError)
-def test_lv_cylinder_negative_threads(tmp_path: Path) -> None:
-    code, _, stderr = run_cli(["lv-cylinder", *SMALL, "--no-frames", "--threads", "-1",
-                               "--out", str(tmp_path), "--quiet"])
-    assert code == 2 and "threads" in stderr
+@pytest.mark.parametrize("command", [["lv-cylinder", *SMALL, "--no-frames"],
+                                     ["sheet", "--spacing", "20"]])
+def test_negative_threads(tmp_path: Path, command: list[str]) -> None:
+    """Exit 2 with a message, not an OverflowError traceback from the core's usize."""
+    code, _, stderr = run_cli([*command, "--threads", "-1", "--out", str(tmp_path), "--quiet"])
+    assert code == 2 and "--threads" in stderr and "Traceback" not in stderr
 
 
 # -- sheet -------------------------------------------------------------------------------
@@ -366,3 +366,13 @@ def test_version_and_unknown_command() -> None:
     assert code == 2 and "beat-faster" in stderr
     code, _, _ = run_cli([])
     assert code == 2
+
+
+def test_lv_cylinder_refuses_dt_longer_than_cycle_before_writing(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "never"
+    code = main(["lv-cylinder", "--dt", "2", "--resolution", "3", "16", "5", "--out", str(out),
+                 "--quiet"])
+    assert code == 2
+    assert "dt" in capsys.readouterr().err
+    assert not (out / "run.json").exists()  # nothing written for a run that cannot start

@@ -226,13 +226,10 @@ def test_nearest_rotation_of_special_matrices() -> None:
         _core.nearest_rotation(np.zeros((3, 2)))
 
 
-@pytest.mark.xfail(reason="nearest_rotation squares ‖A‖ without rescaling: for entries "
-                   "beyond ~1e154 or below ~1e-154 it silently returns the identity instead "
-                   "of the maximiser of tr(Rᵀ A) (harmless for the solver's mm²·g moments)",
-                   strict=True)
-@pytest.mark.parametrize("k", [1e155, 1e-200])
+@pytest.mark.parametrize("k", [1e155, 1e250, 1e-200, 1e-300])
 def test_nearest_rotation_extreme_magnitudes(k: float) -> None:
-    """R(k A) = R(A) for every k > 0; a quarter turn about z must stay a quarter turn."""
+    """R(k A) = R(A) for every k > 0; a quarter turn about z must stay a quarter turn
+    where ‖A‖² would overflow or underflow (it once came back as the identity)."""
     quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     r = np.asarray(_core.nearest_rotation(k * quarter))
     np.testing.assert_allclose(r, quarter, rtol=0, atol=ROTATION_TOL)

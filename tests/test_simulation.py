@@ -288,18 +288,13 @@ def test_limits_are_accepted(cylinder: Model) -> None:
         assert np.isfinite(sim.positions).all()
 
 
-@pytest.mark.xfail(reason="threads=-1 reaches the core's usize conversion and raises "
-                   "OverflowError, not InputError (Simulation catches only ValueError)",
-                   strict=True, raises=OverflowError)
 def test_negative_threads_is_an_input_error(cylinder: Model) -> None:
     with pytest.raises(InputError, match="threads"):
         Simulation(cylinder, threads=-1)
 
 
-@pytest.mark.xfail(reason="gravity is not checked by Simulation: a non-finite gravity is "
-                   "accepted and the first step raises SimulationError instead of an "
-                   "InputError at construction", strict=True)
 def test_non_finite_gravity_is_an_input_error(cylinder: Model) -> None:
+    """Refused at construction, not at the first step (as a SimulationError)."""
     with pytest.raises(InputError, match="gravity"):
         Simulation(cylinder, gravity=(0.0, 0.0, math.nan))
 
@@ -356,13 +351,12 @@ def test_fix_rejects_unknown_axes(sheet: Model) -> None:
         sim.fix([0, 1], axes="xw")
 
 
-@pytest.mark.xfail(reason="fix() indexes a NumPy mask directly: an out-of-range vertex "
-                   "raises IndexError, not an InputError naming the vertex", strict=True,
-                   raises=IndexError)
 def test_fix_rejects_out_of_range_vertices(sheet: Model) -> None:
     sim = hanging(sheet)
     with pytest.raises(InputError, match="vert"):
         sim.fix([0, sheet.n_vertices])
+    with pytest.raises(InputError, match="vert"):
+        sim.fix([-1])  # not NumPy's "last vertex"
 
 
 @pytest.mark.parametrize("damping", [1.0, 0.0])
@@ -407,9 +401,6 @@ def test_set_forces_bad_shape(sheet: Model, shape: tuple[int, int]) -> None:
         sim.set_forces(np.zeros(shape))
 
 
-@pytest.mark.xfail(reason="Simulation.set_forces catches only ValueError; a 1-D or 3-D array "
-                   "fails the binding's PyArray2 conversion with TypeError, not InputError",
-                   strict=True, raises=TypeError)
 @pytest.mark.parametrize("shape", [(216,), (72, 3, 1)])
 def test_set_forces_wrong_dimensions(sheet: Model, shape: tuple[int, ...]) -> None:
     sim = hanging(sheet)
@@ -464,7 +455,7 @@ def test_failure_inside_run_propagates(cylinder: Model) -> None:
 
 #: Simulation keyword -> run.json key (model is the mesh, recorded separately).
 RECORDED = {"max_contraction": "max_contraction", "curve": "curve", "curves": "curves_by_label",
-            "excluded_labels": "excluded_labels", "activation_delay": "activation_delay_max_s",
+            "excluded_labels": "excluded_labels", "activation_delay": "activation_delay_s",
             "cycle": "cycle_s", "dt": "dt_s", "stiffness_iterations": "stiffness_iterations",
             "weights": "weights", "damping": "damping", "gravity": "gravity_mm_s2",
             "volume_preservation": "volume_preservation", "threads": "threads"}
@@ -491,7 +482,8 @@ def test_parameters_are_json_and_complete(layered: Model) -> None:
     assert back["damping"] == 0.25 and back["gravity_mm_s2"] == [0.0, -1.0, 2.5]
     assert back["volume_preservation"] is False
     assert back["excluded_labels"] == [1]
-    assert back["activation_delay_max_s"] == 0.125
+    assert back["activation_delay_s"]["max"] == 0.125
+    assert len(back["activation_delay_s"]["sha256"]) == 64
     assert back["threads"] == 2
     restored = ContractionCurve.from_dict(back["curve"])
     phases = np.linspace(0.0, 1.0, 41)
@@ -508,6 +500,6 @@ def test_default_parameters(cylinder: Model) -> None:
     assert params["dt_s"] == 0.01 and params["cycle_s"] == 1.0
     assert params["weights"] == "anisotropic" and params["volume_preservation"] is True
     assert params["curves_by_label"] == {} and params["excluded_labels"] == []
-    assert params["activation_delay_max_s"] == 0.0 and params["threads"] == 1
+    assert params["activation_delay_s"] is None and params["threads"] == 1
     assert params["curve"] == ContractionCurve.paper_fig5a().to_dict()
     json.dumps(params, allow_nan=False)

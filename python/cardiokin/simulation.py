@@ -7,6 +7,7 @@ forces in µN (g·mm/s²), gravity in mm/s².
 
 from __future__ import annotations
 
+import hashlib
 import time as _time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -74,7 +75,7 @@ class Simulation:
         volume_preservation: bool = True,
         threads: int = 0,
     ) -> None:
-        _check_parameters(max_contraction, cycle, dt, stiffness_iterations, damping)
+        check_parameters(max_contraction, cycle, dt, stiffness_iterations, damping)
         _check_runtime(gravity, threads)
         self.model = model
         self.max_contraction = float(max_contraction)
@@ -221,13 +222,14 @@ class Simulation:
             "curve": self.curve.to_dict(),
             "curves_by_label": {str(k): v.to_dict() for k, v in self.curves.items()},
             "excluded_labels": list(self.excluded_labels),
-            "activation_delay_max_s": float(self.activation_delay.max(initial=0.0)),
+            "activation_delay_s": _delay_summary(self.activation_delay),
             "threads": int(self._solver.threads),
         }
 
 
-def _check_parameters(max_contraction: float, cycle: float, dt: float, iterations: int,
-                      damping: float) -> None:
+def check_parameters(max_contraction: float, cycle: float, dt: float, iterations: int,
+                     damping: float) -> None:
+    """Raises InputError naming the first bad timing or stiffness parameter."""
     if not 0.0 <= max_contraction < 1.0:
         raise InputError(f"max_contraction (A^mc) must be in [0, 1), got {max_contraction}")
     if not (np.isfinite(cycle) and cycle > 0):
@@ -248,6 +250,14 @@ def _check_runtime(gravity: tuple[float, float, float], threads: int) -> None:
         raise InputError(f"gravity must be 3 finite numbers in mm/s², got {gravity}")
     if int(threads) != threads or threads < 0:
         raise InputError(f"threads must be a whole number >= 0 (0: all cores), got {threads}")
+
+
+def _delay_summary(tau: FloatArray) -> dict[str, Any] | None:
+    """Range and digest of the per-vertex delays (the full map stays with its source file)."""
+    if not tau.any():
+        return None
+    digest = hashlib.sha256(np.ascontiguousarray(tau).tobytes()).hexdigest()
+    return {"min": float(tau.min()), "max": float(tau.max()), "sha256": digest}
 
 
 def _delays(delay: npt.ArrayLike | None, n: int) -> FloatArray:

@@ -28,5 +28,8 @@ fn main() {
         guess = l;
         acc += r[0][0][0];
     }
-    println!("4 lanes, warm: {:.1} ns per rotation ({acc})", t.elapsed().as_secs_f64() * 1e9 / n as f64);
+    println!(
+        "4 lanes, warm: {:.1} ns per rotation ({acc})",
+        t.elapsed().as_secs_f64() * 1e9 / n as f64
+    );
 }

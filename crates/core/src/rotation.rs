@@ -69,7 +69,11 @@ fn newton_step((e2, e3, e4): (f64, f64, f64), lambda: f64) -> (f64, f64, bool) {
     // once that is below round-off, or when the step is itself round-off (tiny or negative).
     let ddp = 12.0 * lambda * lambda + 2.0 * e2;
     let tolerance = 1e-16 * next.abs().max(1e-3);
-    (next, dp, step <= 1e-15 * next.abs().max(1e-3) || step * step * ddp <= 2.0 * dp * tolerance)
+    (
+        next,
+        dp,
+        step <= 1e-15 * next.abs().max(1e-3) || step * step * ddp <= 2.0 * dp * tolerance,
+    )
 }
 
 const MAX_NEWTON_STEPS: usize = 100;

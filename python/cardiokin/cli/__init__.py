@@ -28,7 +28,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit status (0 only on success)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version and usage errors: argparse's own codes
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(COMMANDS[args.command].run(args))
     except CardiokinError as exc:

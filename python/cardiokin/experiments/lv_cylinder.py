@@ -18,7 +18,13 @@ from cardiokin.io.series import SeriesWriter
 from cardiokin.measures.cylinder import cylinder_measures, ejection_fraction
 from cardiokin.model import Model
 from cardiokin.plots import plot_cylinder_measures
-from cardiokin.simulation import DEFAULT_DAMPING, Recording, Simulation, Weights
+from cardiokin.simulation import (
+    DEFAULT_DAMPING,
+    Recording,
+    Simulation,
+    Weights,
+    check_parameters,
+)
 
 MEASURES = ("W", "L", "V", "S_ext")
 CSV_HEADER = ("max_contraction", "time_s", "W_mm", "L_mm", "V_mm3", "S_ext_deg")
@@ -109,13 +115,21 @@ def summarize(rec: Recording) -> dict[str, float]:
 def run_lv_cylinder(config: LVCylinderConfig, out_dir: str | Path,
                     progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
     """Runs every A^mc of `config`, writes the outputs under `out_dir`, returns the summary."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    for amc in config.max_contractions:  # refuse bad parameters before writing anything
+        check_parameters(amc, config.cycle, config.dt, config.stiffness_iterations,
+                         config.damping)
     model = build_model(config)
     curve = load_curve(config)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    probe = Simulation(model, max_contraction=config.max_contractions[0], curve=curve,
+                       cycle=config.cycle, dt=config.dt,
+                       stiffness_iterations=config.stiffness_iterations,
+                       weights=config.weights, damping=config.damping,
+                       volume_preservation=config.volume_preservation, threads=config.threads)
     write_json(out / "run.json", {"experiment": "lv-cylinder", "config": asdict(config),
-                                  "curve": curve.to_dict(), "vertices": model.n_vertices,
-                                  "tets": model.n_tets})
+                                  "simulation": probe.parameters(),
+                                  "vertices": model.n_vertices, "tets": model.n_tets})
     rows: list[list[float]] = []
     series: dict[str, dict[str, np.ndarray]] = {}
     per_case: dict[str, dict[str, float]] = {}
