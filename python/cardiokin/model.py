@@ -300,12 +300,18 @@ class Model:
                  surfaces: Mapping[str, npt.ArrayLike] | None = None,
                  vertex_groups: Mapping[str, npt.ArrayLike] | None = None,
                  point_data: Mapping[str, npt.ArrayLike] | None = None,
-                 axis: npt.ArrayLike | None = None, name: str = "") -> None:
+                 axis: npt.ArrayLike | None = None, name: str = "",
+                 cell_labels: npt.ArrayLike | None = None) -> None:
         self.points: FloatArray = _validate_points(points)
         self.tets: IntArray = _validate_tets(tets, self.points)
         n = len(self.points)
         self.fibers: FloatArray | None = None if fibers is None else _validate_fibers(fibers, n)
         self.labels: IntArray = _validate_labels(labels, n)
+        #: Per-tet labels (same name table), None where the model has only vertex labels.
+        self.cell_labels: IntArray | None = (
+            None if cell_labels is None
+            else _int_array("cell_labels", cell_labels, (len(self.tets),),
+                            f"(n_tets,) = ({len(self.tets)},)"))
         self.label_names: dict[int, str] = _validate_label_names(label_names)
         self.density: float = _validate_density(density)
         self.masses: FloatArray = (lumped_masses(self.points, self.tets, self.density)
@@ -347,7 +353,8 @@ class Model:
         return Model(self.points, self.tets, fibers=fibers, labels=self.labels,
                      label_names=self.label_names, masses=self.masses, density=self.density,
                      surfaces=self.surfaces, vertex_groups=self.vertex_groups,
-                     point_data=self.point_data, axis=self.axis, name=self.name)
+                     point_data=self.point_data, axis=self.axis, name=self.name,
+                     cell_labels=self.cell_labels)
 
     def boundary_triangles(self) -> IntArray:
         """Boundary faces (k,3), oriented outward: tet faces that belong to one tet only.

@@ -254,8 +254,9 @@ fn normaliser(a: &Mat3) -> Option<f64> {
     if !(largest.is_finite() && largest > 0.0) || a.iter().flatten().any(|x| x.is_nan()) {
         return None;
     }
-    let unit = a.map(|row| row.map(|x| x / largest));
-    Some(1.0 / frobenius(&unit) / largest)
+    let shrink = 1.0 / largest;
+    let unit = a.map(|row| row.map(|x| x * shrink));
+    Some(shrink / frobenius(&unit))
 }
 
 /// As `nearest_rotation`, with a guess of the top eigenvalue of N(A/‖A‖) (the value returned
