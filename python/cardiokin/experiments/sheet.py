@@ -30,7 +30,7 @@ class SheetConfig:
     stiffness_iterations: int = 3
     damping: float = DEFAULT_DAMPING
     spacing: float = 5.0
-    max_frames: int = 2000
+    max_frames: int = 5000
     #: At rest when no vertex moves more than this in a frame (mm); well below the mesh scale.
     rest_tolerance_mm: float = 1e-5
     threads: int = 0
