@@ -247,9 +247,15 @@ fn newton_start((e2, e3, e4): (f64, f64, f64), guess: f64) -> f64 {
     }
 }
 
-/// `1/‖A‖_F` for a usable A, None for a zero or non-finite one. The norm is taken of A scaled
-/// by its largest entry, so that squaring neither overflows nor underflows at any magnitude.
+/// `1/‖A‖_F` for a usable A, None for a zero or non-finite one. Outside the range where
+/// squaring is safe the norm is taken of A scaled by its largest entry, so that it neither
+/// overflows nor underflows at any magnitude.
+#[inline]
 fn normaliser(a: &Mat3) -> Option<f64> {
+    let norm2: f64 = a.iter().flatten().map(|x| x * x).sum();
+    if norm2 > 1e-280 && norm2 < 1e280 {
+        return Some(1.0 / norm2.sqrt());
+    }
     let largest = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
     if !(largest.is_finite() && largest > 0.0) || a.iter().flatten().any(|x| x.is_nan()) {
         return None;
