@@ -300,8 +300,7 @@ impl Solver {
                     }
                     continue;
                 }
-                let moments: [(Mat3, Vec3); LANES] =
-                    std::array::from_fn(|l| region_moment(s, shape, &tensors[r0 + l], r0 + l));
+                let moments = group_moments(s, shape, &tensors[r0..r0 + LANES], r0 / LANES);
                 let guesses = std::array::from_fn(|l| group[l].eigenvalue);
                 let (rotations, eigenvalues) = nearest_rotations(&moments.map(|m| m.0), guesses);
                 for (l, fit) in group.iter_mut().enumerate() {
