@@ -1,0 +1,70 @@
+"""Scenario files: defaults, paths, and an error naming the bad key for every mistake."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cardiokin.errors import InputError
+from cardiokin.scenario import load_scenario, parse_scenario
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "scenario.toml"
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def test_minimal_builtin_scenario_gets_the_defaults(tmp_path: Path) -> None:
+    s = load_scenario(write(tmp_path, '[model]\nbuiltin = "four-chamber"\n'))
+    assert s.model.builtin == "four-chamber" and s.model.resolution == "B"
+    assert s.fibers.method == "rule" and s.fibers.helix_endo == 60.0
+    assert s.timing.cycle == 1.1 and s.timing.excluded == ["excluded"]
+    assert s.solver.max_contraction == 0.5 and s.solver.stiffness_iterations == 10
+    assert s.solver.dt == 0.01 and s.output.frames
+
+
+def test_relative_paths_resolve_against_the_scenario_folder(tmp_path: Path) -> None:
+    (tmp_path / "heart.vtu").write_text("")
+    (tmp_path / "lv.csv").write_text("0,0\n1,1\n")
+    s = load_scenario(write(tmp_path, '[model]\nfile = "heart.vtu"\nscale = 10\n'
+                                      '[timing.curves]\nLV = "lv.csv"\n'))
+    assert s.model.file == tmp_path / "heart.vtu" and s.model.scale == 10.0
+    assert s.timing.curves == {"LV": tmp_path / "lv.csv"}
+
+
+@pytest.mark.parametrize(("text", "named"), [
+    ('[model]\nbuiltin = "four-chamber"\n[solver]\nmax_contractoin = 0.5\n', "max_contractoin"),
+    ('[model]\nbuiltin = "four-chamber"\n[solvr]\n', "solvr"),
+    ('[model]\nbuiltin = "sphere"\n', "model.builtin"),
+    ('[model]\nbuiltin = "four-chamber"\nresolution = "D"\n', "model.resolution"),
+    ('[model]\nbuiltin = "four-chamber"\n[solver]\nmax_contraction = 1.0\n',
+     "solver.max_contraction"),
+    ('[model]\nbuiltin = "four-chamber"\n[solver]\nstiffness_iterations = 2.5\n',
+     "solver.stiffness_iterations"),
+    ('[model]\nbuiltin = "four-chamber"\n[solver]\ndt = -0.01\n', "solver.dt"),
+    ('[model]\nbuiltin = "four-chamber"\n[solver]\nweights = "iso"\n', "solver.weights"),
+    ('[model]\nbuiltin = "four-chamber"\n[fibers]\nmethod = "file"\n', "fibers.file"),
+    ('[model]\nbuiltin = "four-chamber"\n[solver]\nvolume_preservation = 1\n',
+     "solver.volume_preservation"),
+    ('[model]\nfile = "missing.vtu"\n', "missing.vtu"),
+    ('[fibers]\nmethod = "rule"\n', "[model]"),
+    ('[model]\nbuiltin = "four-chamber"\nfile = "x.vtu"\n', "[model]"),
+    ('[model]\nbuiltin = "four-chamber"\n[solver]\ndt = 2.0\n', "timing.cycle"),
+])
+def test_errors_name_the_bad_key(tmp_path: Path, text: str, named: str) -> None:
+    with pytest.raises(InputError, match=named.replace("[", r"\[").replace("]", r"\]")):
+        load_scenario(write(tmp_path, text))
+
+
+def test_invalid_toml_and_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="not valid TOML"):
+        load_scenario(write(tmp_path, "[model\n"))
+    with pytest.raises(InputError, match="does not exist"):
+        load_scenario(tmp_path / "nope.toml")
+
+
+def test_sections_must_be_tables() -> None:
+    with pytest.raises(InputError, match=r"\[solver\] must be a table"):
+        parse_scenario({"model": {"builtin": "lv-cylinder"}, "solver": 3})
