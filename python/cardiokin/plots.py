@@ -40,13 +40,13 @@ _PANELS = (("B", "W", "wall thickness W (mm)"),
            ("E", "S_ext", "external slant angle S$^{ext}$ (°)"))
 
 
-def _figure(width: float, height: float) -> Figure:
+def new_figure(width: float, height: float) -> Figure:
     fig = Figure(figsize=(width, height), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
 
 
-def _save(fig: Figure, out_png: str | os.PathLike[str], dpi: int) -> Path:
+def save_png(fig: Figure, out_png: str | os.PathLike[str], dpi: int) -> Path:
     path = Path(out_png)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=dpi)
@@ -75,7 +75,7 @@ def plot_cylinder_measures(series: Mapping[str, Mapping[str, npt.ArrayLike]],
     ``series[label]`` holds arrays "time", "W", "L", "V", "S_ext"; one curve per label
     (e.g. "A^mc=0.3"), in the order given. Returns the PNG path.
     """
-    return _save(cylinder_measures_figure(series, volume_unit, title), out_png, dpi)
+    return save_png(cylinder_measures_figure(series, volume_unit, title), out_png, dpi)
 
 
 def cylinder_measures_figure(series: Mapping[str, Mapping[str, npt.ArrayLike]],
@@ -87,7 +87,7 @@ def cylinder_measures_figure(series: Mapping[str, Mapping[str, npt.ArrayLike]],
         raise InputError(f"volume_unit must be 'mL' or 'mm³', got {volume_unit!r}")
     scale = {"V": 1.0 / MM3_PER_ML if volume_unit == "mL" else 1.0}
     colours = matplotlib.colormaps["Reds"](np.linspace(0.45, 0.95, len(series)))
-    fig = _figure(14, 3.4)
+    fig = new_figure(14, 3.4)
     axes = fig.subplots(1, 4)
     for ax, (letter, key, ylabel) in zip(axes, _PANELS, strict=True):
         for colour, label in zip(colours, series, strict=True):
@@ -136,7 +136,7 @@ def plot_rest_shapes(shapes: Mapping[str, tuple[npt.ArrayLike, npt.ArrayLike]],
     Panels share their axis limits and an equal aspect, so shapes compare at a glance.
     Returns the PNG path.
     """
-    return _save(rest_shapes_figure(shapes, title), out_png, dpi)
+    return save_png(rest_shapes_figure(shapes, title), out_png, dpi)
 
 
 def rest_shapes_figure(shapes: Mapping[str, tuple[npt.ArrayLike, npt.ArrayLike]],
@@ -150,7 +150,7 @@ def rest_shapes_figure(shapes: Mapping[str, tuple[npt.ArrayLike, npt.ArrayLike]]
     pad = 0.05 * max(float(np.max(high - low)), 1e-9)
     span = np.maximum(high - low, 1e-9)
     panel_height = float(np.clip(3.2 * span[1] / span[0], 1.0, 5.0)) + 1.2  # room for labels
-    fig = _figure(3.2 * len(checked), panel_height)
+    fig = new_figure(3.2 * len(checked), panel_height)
     axes = fig.subplots(1, len(checked), squeeze=False)
     for ax, (name, (pts, tris)) in zip(axes[0], checked.items(), strict=True):
         polygons, shade = _shaded_triangles(pts, tris)
