@@ -60,7 +60,7 @@ fn main() {
         max_contraction: 0.5,
         ..Default::default()
     };
-    let frames = 30;
+    let frames: usize = std::env::args().nth(3).and_then(|s| s.parse().ok()).unwrap_or(30);
     let t0 = std::time::Instant::now();
     for _ in 0..frames {
         s.step(&c, &params).unwrap();
