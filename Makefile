@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet "maturin>=1.5,<2" numpy scipy meshio matplotlib tqdm \
-		pytest hypothesis ruff mypy
+		gmsh cardiac-geometries-core pytest hypothesis ruff mypy
 	touch $(STAMP)
 
 venv: $(STAMP)

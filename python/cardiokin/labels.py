@@ -1,0 +1,9 @@
+"""The label ids of a heart model, shared by the generators, importers, timing and measures."""
+
+LV, RV, SEPTUM, LA, RA, EXCLUDED = 1, 2, 3, 4, 5, 6
+
+#: Names of the label ids (the `label_names` of a heart Model).
+HEART_LABEL_NAMES: dict[int, str] = {LV: "LV", RV: "RV", SEPTUM: "septum", LA: "LA", RA: "RA",
+                                     EXCLUDED: "excluded"}
+VENTRICULAR_LABELS = (LV, RV, SEPTUM)
+ATRIAL_LABELS = (LA, RA)
