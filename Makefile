@@ -30,7 +30,7 @@ $(CORE): $(STAMP) $(RUST_SOURCES)
 build: $(CORE)
 
 demo: build
-	$(BIN)/cardiokin lv-cylinder --max-contraction 0.1 0.3 0.5 0.7 --out out/lv-cylinder --quiet
+	$(BIN)/cardiokin demo --out out/demo
 
 test: build test-rust lint test-python
 

@@ -18,7 +18,7 @@ def test_round_trip_keeps_every_field(tmp_path: Path) -> None:
     assert back.fibers is not None and np.array_equal(back.fibers, model.fibers)
     assert back.surfaces.keys() == model.surfaces.keys()
     assert back.vertex_groups.keys() == model.vertex_groups.keys()
-    assert np.array_equal(back.point_data["depth"], model.point_data["depth"])
+    assert np.array_equal(back.point_data["wall_fraction"], model.point_data["wall_fraction"])
     assert back.label_names == model.label_names and back.name == model.name
 
 

@@ -229,7 +229,7 @@ def test_cylinder_groups_and_depth() -> None:
     assert (np.diff(pts[groups["outer_grid"]][..., 2], axis=1) > 0).all()
     assert np.all(pts[groups["top"], 2] == 50.0) and len(groups["top"]) == 4 * 20
     assert np.all(pts[groups["bottom"], 2] == 0.0) and len(groups["bottom"]) == 4 * 20
-    depth = model.point_data["depth"]
+    depth = model.point_data["wall_fraction"]
     r = np.hypot(pts[:, 0], pts[:, 1])
     assert np.allclose(depth, (r - 22.5) / 10.0)
 
@@ -238,7 +238,7 @@ def test_cylinder_fibres_follow_helix() -> None:
     model = lv_cylinder()
     assert model.fibers is not None
     helix = np.degrees(np.arcsin(model.fibers[:, 2]))
-    assert np.allclose(helix, 60.0 - 120.0 * model.point_data["depth"])
+    assert np.allclose(helix, 60.0 - 120.0 * model.point_data["wall_fraction"])
 
 
 @pytest.mark.parametrize("kwargs", [{"circumferential": 41}, {"circumferential": 2},

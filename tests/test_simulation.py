@@ -49,7 +49,7 @@ def sheet() -> Model:
 @pytest.fixture(scope="module")
 def layered(cylinder: Model) -> Model:
     """The small cylinder with labels 0, 1, 2 for its three radial layers (by depth)."""
-    depth = cylinder.point_data["depth"]
+    depth = cylinder.point_data["wall_fraction"]
     labels = np.rint(2 * depth).astype(np.int64)
     return Model(cylinder.points, cylinder.tets, fibers=cylinder.fibers, labels=labels,
                  label_names={0: "endo", 1: "mid", 2: "epi"}, surfaces=cylinder.surfaces,

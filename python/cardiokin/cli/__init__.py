@@ -7,10 +7,11 @@ import sys
 from collections.abc import Sequence
 
 from cardiokin import __version__
-from cardiokin.cli import bench, lv_cylinder, sheet
+from cardiokin.cli import bench, demo, ef_sweep, fibers, info, lv_cylinder, run, sheet
 from cardiokin.errors import CardiokinError
 
-COMMANDS = {"lv-cylinder": lv_cylinder, "sheet": sheet, "bench": bench}
+COMMANDS = {"demo": demo, "run": run, "lv-cylinder": lv_cylinder, "sheet": sheet,
+            "ef-sweep": ef_sweep, "info": info, "fibers": fibers, "bench": bench}
 
 
 def build_parser() -> argparse.ArgumentParser:

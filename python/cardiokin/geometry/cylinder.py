@@ -24,8 +24,9 @@ def lv_cylinder(inner_diameter: float = 45.0, wall_thickness: float = 10.0,
     mesh has radial * circumferential * axial vertices. The model carries surfaces
     endocardium / epicardium / top / bottom (triangles oriented outward from the tissue),
     vertex groups inner_grid / outer_grid ((circumferential, axial) vertex indices of the
-    inner and outer walls, axial index increasing with z) and top / bottom, and a "depth"
-    point field (0 endocardium .. 1 epicardium).
+    inner and outer walls, axial index increasing with z) and top / bottom, and a
+    "wall_fraction" point field (0 endocardium .. 1 epicardium; not the heart's "depth",
+    which runs the other way).
     """
     _check_sizes(inner_diameter, wall_thickness, length, radial, circumferential, axial)
     index = np.arange(radial * circumferential * axial).reshape(radial, circumferential, axial)
@@ -43,7 +44,7 @@ def lv_cylinder(inner_diameter: float = 45.0, wall_thickness: float = 10.0,
     groups = {"inner_grid": index[0].copy(), "outer_grid": index[-1].copy(),
               "top": index[:, :, -1].ravel(), "bottom": index[:, :, 0].ravel()}
     return Model(points, tets, fibers=fibers, density=density, surfaces=surfaces,
-                 vertex_groups=groups, point_data={"depth": depth},
+                 vertex_groups=groups, point_data={"wall_fraction": depth},
                  axis=np.array([0.0, 0.0, 1.0]), name="lv_cylinder")
 
 

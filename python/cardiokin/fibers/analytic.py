@@ -1,4 +1,4 @@
-"""Myocardial fibre fields: a helix/transverse field for cylinder-like ventricles, constants.
+"""Analytic fibre fields: a helix/transverse field for cylinder-like ventricles, constants.
 
 Convention for the helix field (the paper's alpha_helix and alpha_trans, Fig. 4B):
 at a point with cylindrical unit vectors e_r (outward from the axis), e_z (the axis) and

@@ -1,0 +1,30 @@
+"""`cardiokin demo`: the main job, a four-chamber heart beating for one cycle."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from cardiokin.cli._common import ProgressBars, print_json
+from cardiokin.experiments.heart_beat import demo_scenario, run_heart
+
+HELP = ("beat the built-in four-chamber heart (model B, rule-based fibres, default timing; "
+        "h = 0.01 s, A^mc = 0.5, M = 10) for one cycle and write its outputs")
+
+
+def add_parser(sub: Any, name: str) -> None:
+    p = sub.add_parser(name, help=HELP, description=HELP + ": VTU/PVD frames, volumes.csv, "
+                       "lv_measures.csv, summary.json, run.json and PNG figures. The model is "
+                       "built once and cached ($CARDIOKIN_CACHE or ~/.cache/cardiokin).")
+    p.add_argument("--out", default="out/demo", metavar="DIR",
+                   help="output folder (default out/demo)")
+    p.add_argument("--cache", metavar="DIR", help="model cache folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    cache = Path(args.cache) if args.cache else None
+    summary = run_heart(demo_scenario(args.out), ProgressBars(args.quiet), cache)
+    print_json(summary)
+    return 0

@@ -1,0 +1,34 @@
+"""`cardiokin ef-sweep`: LVEF against A^mc for models A, B, C (the paper's Fig. 9)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from cardiokin.cli._common import ProgressBars, max_contraction
+from cardiokin.experiments.ef_sweep import DEFAULT_MAX_CONTRACTIONS, format_table, run_ef_sweep
+
+HELP = "LVEF of the built-in heart against A^mc, models A/B/C, anisotropic/isotropic weights"
+
+
+def add_parser(sub: Any, name: str) -> None:
+    p = sub.add_parser(name, help=HELP, description=HELP + " (one beat each, T = 1.1 s, "
+                       "h = 0.01 s, M = 10). Prints a Markdown table of LVEF in %; writes "
+                       "ef_sweep.csv, ef_sweep.png and summary.json into --out.")
+    p.add_argument("--max-contraction", type=max_contraction, nargs="+", metavar="A",
+                   default=list(DEFAULT_MAX_CONTRACTIONS), help="A^mc values (default 0.3-0.8)")
+    p.add_argument("--models", nargs="+", choices=["A", "B", "C"], default=["A", "B", "C"])
+    p.add_argument("--weights", nargs="+", choices=["anisotropic", "isotropic"],
+                   default=["anisotropic", "isotropic"])
+    p.add_argument("--out", default="out/ef-sweep", metavar="DIR", help="output folder")
+    p.add_argument("--cache", metavar="DIR", help="model cache folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    cache = Path(args.cache) if args.cache else None
+    summary = run_ef_sweep(args.out, args.max_contraction, args.models, args.weights,
+                           ProgressBars(args.quiet), cache)
+    print(format_table(summary))
+    return 0

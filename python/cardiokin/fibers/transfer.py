@@ -1,0 +1,248 @@
+"""Imported fibres: per-vertex vectors as given, per-cell vectors moved to the vertices.
+
+Fibres are axes: f and -f describe the same fibre. A per-cell field therefore goes to the
+vertices through the axis tensor f fᵀ (which does not change when f flips): at each
+vertex, A = Σ V_c f_c f_cᵀ / Σ V_c over the incident tets c (volumes V_c), and the fibre
+is A's principal eigenvector. Its sign is fixed by a rule that looks only at A (the
+component of largest magnitude is positive), so flipping any input vector changes
+nothing, bit for bit.
+
+Files (:func:`read_fiber_file`): CARP ``.lon`` (first line the number of vectors per
+element, 1 or 2; then one line per element with 3 or 6 numbers, of which the first 3
+are the fibre), NumPy ``.npy``, plain text ``.txt``/``.csv``/``.dat`` (3 numbers a line,
+comma or whitespace separated, ``#`` comments), and VTU/VTK arrays through meshio
+(point or cell data named ``fibers``, ``fiber``, ``fibres`` or ``fibre``, or the name
+given).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from cardiokin.errors import InputError
+from cardiokin.fibers.laplace import tet_gradients
+
+__all__ = ["FiberData", "axis_tensors", "cell_to_vertex_fibers", "imported_fibers",
+           "principal_axes", "read_fiber_file", "vertex_fibers"]
+
+FloatArray = npt.NDArray[np.float64]
+Location = Literal["point", "cell"]
+
+#: Shorter vectors than this are refused as zero.
+MIN_NORM = 1e-12
+#: A vertex whose two largest axis-tensor eigenvalues differ by at most this fraction of
+#: the largest has no dominant axis (e.g. two perpendicular cells of equal volume).
+TIE_TOLERANCE = 1e-12
+#: Array names tried, in order, in VTU/VTK files.
+VTK_NAMES = ("fibers", "fiber", "fibres", "fibre")
+
+
+@dataclass(frozen=True)
+class FiberData:
+    """Raw vectors read from a file: (k, 3), where they live (None: the file does not say)."""
+
+    vectors: FloatArray
+    location: Location | None
+    source: str
+
+
+def vertex_fibers(vectors: npt.ArrayLike, n_vertices: int, what: str = "fibers") -> FloatArray:
+    """Per-vertex vectors (n, 3) normalized; zero or non-finite ones refused naming the vertex."""
+    return _unit_rows(vectors, n_vertices, "vertex", what)
+
+
+def cell_to_vertex_fibers(points: npt.ArrayLike, tets: npt.ArrayLike,
+                          cell_vectors: npt.ArrayLike, what: str = "cell fibers") -> FloatArray:
+    """Per-vertex unit fibres (n, 3) from per-tet vectors (m, 3) by the volume-weighted axis
+    average (module docstring). Raises InputError naming a bad cell or a tied vertex."""
+    cells = np.asarray(tets, dtype=np.int64)
+    unit = _unit_rows(cell_vectors, len(cells), "cell", what)
+    _, volumes = tet_gradients(points, cells)
+    n = len(np.asarray(points))
+    weighted = np.zeros((n, 3, 3))
+    np.add.at(weighted, cells.ravel(), np.repeat(axis_tensors(unit) * volumes[:, None, None],
+                                                 4, axis=0))
+    total = np.zeros(n)
+    np.add.at(total, cells.ravel(), np.repeat(volumes, 4))
+    if (total <= 0).any():
+        v = int(np.argmax(total <= 0))
+        raise InputError(f"{what}: vertex {v} belongs to no tet, so it gets no fibre")
+    axes, dominance = principal_axes(weighted / total[:, None, None])
+    tied = np.flatnonzero(dominance <= TIE_TOLERANCE)
+    if tied.size:
+        v = int(tied[0])
+        raise InputError(f"{what}: the tets around vertex {v} have no dominant fibre axis "
+                         f"(their volume-weighted axis tensor has a repeated top eigenvalue; "
+                         f"{tied.size} such vertices)")
+    return axes
+
+
+def axis_tensors(vectors: npt.ArrayLike) -> FloatArray:
+    """f fᵀ (k, 3, 3) of each row f (sign-free: -f gives the same tensor)."""
+    f = np.asarray(vectors, dtype=np.float64)
+    return np.asarray(f[:, :, None] * f[:, None, :], dtype=np.float64)
+
+
+def principal_axes(tensors: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """(unit principal eigenvectors (k, 3), dominance (k,)) of symmetric 3×3 tensors.
+
+    dominance = (λ1 - λ2) / λ1 (0 when λ1 ≤ 0): 1 for a single axis, 0 where the top two
+    eigenvalues tie and the axis is undefined. Sign: largest-magnitude component positive.
+    """
+    t = np.asarray(tensors, dtype=np.float64)
+    values, vectors = np.linalg.eigh(t)
+    axes = vectors[:, :, 2]
+    big = np.argmax(np.abs(axes), axis=1)
+    sign = np.where(axes[np.arange(len(axes)), big] < 0, -1.0, 1.0)
+    top = values[:, 2]
+    gap = values[:, 2] - values[:, 1]
+    dominance = np.divide(gap, top, out=np.zeros_like(top), where=top > 0)
+    return np.asarray(axes * sign[:, None], dtype=np.float64), dominance
+
+
+def imported_fibers(points: npt.ArrayLike, tets: npt.ArrayLike, data: FiberData,
+                    location: Location | Literal["auto"] = "auto") -> FloatArray:
+    """Per-vertex unit fibres from file vectors, per vertex or per tet.
+
+    location "auto" takes the file's own (VTU point/cell data) or else the one whose count
+    matches; when the vertex and tet counts are equal, pass "point" or "cell".
+    """
+    n, m = len(np.asarray(points)), len(np.asarray(tets))
+    where = _location(data, location, n, m)
+    if where == "point":
+        return vertex_fibers(data.vectors, n, data.source)
+    return cell_to_vertex_fibers(points, tets, data.vectors, data.source)
+
+
+def read_fiber_file(path: str | os.PathLike[str], array: str | None = None) -> FiberData:
+    """Raw fibre vectors from a .lon, .npy, .txt/.csv/.dat or .vtu/.vtk file (docstring)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"fibre file {p} does not exist")
+    suffix = p.suffix.lower()
+    if suffix == ".lon":
+        return FiberData(_read_lon(p), "cell", str(p))
+    if suffix == ".npy":
+        return FiberData(_as_vectors(np.load(p, allow_pickle=False), str(p)), None, str(p))
+    if suffix in (".txt", ".csv", ".dat"):
+        return FiberData(_read_text_vectors(p), None, str(p))
+    if suffix in (".vtu", ".vtk"):
+        return _read_vtk_vectors(p, array)
+    raise InputError(f"fibre file {p}: unknown extension {p.suffix!r} (expected .lon, .npy, "
+                     f".txt, .csv, .dat, .vtu or .vtk)")
+
+
+def _location(data: FiberData, location: str, n: int, m: int) -> Location:
+    if location not in ("auto", "point", "cell"):
+        raise InputError(f"location must be 'auto', 'point' or 'cell', got {location!r}")
+    k = len(data.vectors)
+    if location == "auto":
+        if data.location is not None:
+            location = data.location
+        elif n == m:
+            raise InputError(f"{data.source}: {k} vectors, and the mesh has {n} vertices and "
+                             f"{m} tets; say whether they are per point or per cell")
+        elif k in (n, m):
+            location = "point" if k == n else "cell"
+        else:
+            raise InputError(f"{data.source}: {k} vectors match neither the {n} vertices nor "
+                             f"the {m} tets of the mesh")
+    expected = n if location == "point" else m
+    if k != expected:
+        raise InputError(f"{data.source}: {k} vectors, expected one per {location} "
+                         f"({expected})")
+    return "point" if location == "point" else "cell"
+
+
+def _unit_rows(vectors: npt.ArrayLike, count: int, item: str, what: str) -> FloatArray:
+    v = np.asarray(vectors)
+    if v.dtype.kind not in "iuf" or v.shape != (count, 3):
+        raise InputError(f"{what} must be numeric with shape ({count}, 3) (one 3-vector per "
+                         f"{item}), got shape {v.shape} dtype {v.dtype}")
+    v = v.astype(np.float64)
+    finite = np.isfinite(v).all(axis=1)
+    norm = np.linalg.norm(np.where(finite[:, None], v, 0.0), axis=1)
+    bad = np.flatnonzero(~finite | (norm <= MIN_NORM))
+    if bad.size:
+        i = int(bad[0])
+        kind = "is not finite" if not finite[i] else "has zero length"
+        raise InputError(f"{what}: {item} {i} {kind}: {v[i].tolist()} ({bad.size} such "
+                         f"{item}s); every {item} needs a fibre direction")
+    return np.asarray(v / norm[:, None], dtype=np.float64)
+
+
+def _as_vectors(values: npt.ArrayLike, source: str) -> FloatArray:
+    v = np.asarray(values)
+    if v.ndim != 2 or v.shape[1] != 3 or v.dtype.kind not in "iuf":
+        raise InputError(f"{source}: expected numeric rows of 3 numbers, got shape {v.shape} "
+                         f"dtype {v.dtype}")
+    return np.asarray(v, dtype=np.float64)
+
+
+def _read_lon(path: Path) -> FloatArray:
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    body = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
+    if not body:
+        raise InputError(f"{path}: empty .lon file (expected a header line with 1 or 2)")
+    line_no, header = body[0]
+    if header.split() not in (["1"], ["2"]):
+        raise InputError(f"{path} line {line_no}: .lon header must be 1 or 2 (vectors per "
+                         f"element), got {header.strip()!r}")
+    width = 3 * int(header.split()[0])
+    rows = [_numbers(path, no, line, width) for no, line in body[1:]]
+    if not rows:
+        raise InputError(f"{path}: no fibre lines after the header")
+    return np.asarray(rows, dtype=np.float64)[:, :3]
+
+
+def _read_text_vectors(path: Path) -> FloatArray:
+    rows = []
+    for no, raw in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+        line = raw.split("#", 1)[0].replace(",", " ")
+        if line.strip():
+            rows.append(_numbers(path, no, line, 3))
+    if not rows:
+        raise InputError(f"{path}: no fibre vectors found")
+    return np.asarray(rows, dtype=np.float64)
+
+
+def _numbers(path: Path, line_no: int, line: str, width: int) -> list[float]:
+    tokens = line.split()
+    if len(tokens) != width:
+        raise InputError(f"{path} line {line_no}: expected {width} numbers, got "
+                         f"{len(tokens)}: {line.strip()!r}")
+    try:
+        return [float(t) for t in tokens]
+    except ValueError:
+        raise InputError(f"{path} line {line_no}: not a number in {line.strip()!r}") from None
+
+
+def _read_vtk_vectors(path: Path, array: str | None) -> FiberData:
+    import meshio  # only the VTK path needs it
+
+    try:
+        mesh = meshio.read(path)
+    except Exception as exc:  # meshio raises many kinds of errors for bad files
+        raise InputError(f"{path}: cannot read as VTU/VTK: {exc}") from exc
+    names = (array,) if array else VTK_NAMES
+    for name in names:
+        if name in mesh.point_data:
+            return FiberData(_as_vectors(mesh.point_data[name], f"{path} point data {name!r}"),
+                             "point", f"{path} point data {name!r}")
+        blocks = [(cells.type, data) for cells, data in zip(mesh.cells,
+                                                            mesh.cell_data.get(name, []),
+                                                            strict=False)
+                  if cells.type == "tetra"]
+        if blocks:
+            values = np.concatenate([np.asarray(d).reshape(len(d), -1) for _, d in blocks])
+            return FiberData(_as_vectors(values, f"{path} cell data {name!r}"), "cell",
+                             f"{path} cell data {name!r}")
+    available = sorted(set(mesh.point_data) | set(mesh.cell_data))
+    raise InputError(f"{path}: no fibre array named {' or '.join(map(repr, names))} on the "
+                     f"points or tets (arrays present: {available})")
