@@ -307,7 +307,7 @@ def test_sheet_unknown_fibres(tmp_path: Path) -> None:
 def test_bench_json_rows(tmp_path: Path) -> None:
     target = tmp_path / "bench.json"
     code, stdout, _ = run_cli(["bench", "--sizes", "300", "--threads", "1", "--frames", "1",
-                               "--no-oracle", "--json", str(target)])
+                               "--no-oracle", "--heart-setup", "--json", str(target)])
     assert code == 0
     rows = read_json(target)
     assert isinstance(rows, list) and len(rows) == 1
@@ -327,13 +327,23 @@ def test_bench_json_rows(tmp_path: Path) -> None:
 def test_bench_rows_per_size_and_thread_count(tmp_path: Path) -> None:
     target = tmp_path / "bench.json"
     code, _, _ = run_cli(["bench", "--sizes", "100", "200", "--threads", "1", "2", "--frames",
-                          "1", "--stiffness-iterations", "2", "--no-oracle", "--json",
-                          str(target)])
+                          "1", "--stiffness-iterations", "2", "--no-oracle", "--heart-setup",
+                          "--json", str(target)])
     assert code == 0
     rows = read_json(target)
     assert [r["threads"] for r in rows] == [1, 2, 1, 2]
     assert all(r["stiffness_iterations"] == 2 for r in rows)
     assert rows[0]["vertices"] == rows[1]["vertices"] < rows[2]["vertices"]
+
+
+def test_bench_heart_setup_rows(tmp_path: Path) -> None:
+    target = tmp_path / "bench.json"
+    code, stdout, _ = run_cli(["bench", "--sizes", "100", "--threads", "1", "--frames", "1",
+                               "--no-oracle", "--heart-setup", "A", "--json", str(target)])
+    assert code == 0 and "| heart model | vertices | meshing s |" in stdout
+    setup = read_json(target)[-1]
+    assert setup["model"] == "A" and setup["vertices"] > 2000
+    assert all(setup[k] > 0 for k in ("meshing_s", "fibers_s", "core_setup_s"))
 
 
 @pytest.mark.parametrize("args", [["--sizes", "0"], ["--threads", "0"], ["--frames", "x"]])

@@ -121,5 +121,45 @@ def format_table(rows: Sequence[BenchRow]) -> str:
     return "\n".join(lines)
 
 
-def rows_as_dicts(rows: Sequence[BenchRow]) -> list[dict[str, object]]:
+@dataclass
+class SetupRow:
+    """Seconds to get the built-in heart ready to beat, by stage."""
+
+    model: str
+    vertices: int
+    meshing_s: float
+    fibers_s: float
+    core_setup_s: float
+
+    @property
+    def total_s(self) -> float:
+        return self.meshing_s + self.fibers_s + self.core_setup_s
+
+
+def time_heart_setup(resolution: str = "C") -> SetupRow:
+    """Meshing (gmsh model A, then subdivision), rule-based fibres and the core's setup."""
+    from cardiokin.fibers.rules import rule_fibers
+    from cardiokin.geometry.heart import heart_models
+
+    start = time.perf_counter()
+    model = heart_models((resolution,))[resolution]
+    meshing = time.perf_counter() - start
+    start = time.perf_counter()
+    fibers = rule_fibers(model, conflicts="mean").fibers
+    fiber_s = time.perf_counter() - start
+    start = time.perf_counter()
+    _core.Solver(model.points, model.tets, fibers, model.masses, "anisotropic", 0)
+    core_s = time.perf_counter() - start
+    return SetupRow(resolution, model.n_vertices, meshing, fiber_s, core_s)
+
+
+def format_setup(rows: Sequence[SetupRow]) -> str:
+    lines = ["| heart model | vertices | meshing s | fibres s | core setup s | total s |",
+             "|---|---|---|---|---|---|"]
+    lines += [f"| {r.model} | {r.vertices} | {r.meshing_s:.2f} | {r.fibers_s:.2f} "
+              f"| {r.core_setup_s:.3f} | {r.total_s:.2f} |" for r in rows]
+    return "\n".join(lines)
+
+
+def rows_as_dicts(rows: Sequence[BenchRow | SetupRow]) -> list[dict[str, object]]:
     return [asdict(r) for r in rows]

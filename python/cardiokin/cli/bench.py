@@ -7,7 +7,15 @@ import platform
 import sys
 from typing import Any
 
-from cardiokin.bench import SIZES, THREADS, format_table, rows_as_dicts, run_bench
+from cardiokin.bench import (
+    SIZES,
+    THREADS,
+    format_setup,
+    format_table,
+    rows_as_dicts,
+    run_bench,
+    time_heart_setup,
+)
 from cardiokin.cli._common import positive_int
 from cardiokin.io.atomic import write_json
 
@@ -23,6 +31,9 @@ def add_parser(sub: Any, name: str) -> None:
     p.add_argument("--stiffness-iterations", type=positive_int, default=10, metavar="M")
     p.add_argument("--frames", type=positive_int, default=7, help="timed frames per row")
     p.add_argument("--no-oracle", action="store_true", help="skip the NumPy oracle frame")
+    p.add_argument("--heart-setup", nargs="*", choices=["A", "B", "C"], default=["C"],
+                   metavar="MODEL", help="time meshing, fibres and core setup of these "
+                   "built-in heart models (default C, the 29k-vertex one; none to skip)")
     p.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
 
 
@@ -33,6 +44,11 @@ def run(args: argparse.Namespace) -> int:
                      None if args.no_oracle else 2500,
                      progress=lambda line: print(line, file=sys.stderr))
     print(format_table(rows))
+    setup = [time_heart_setup(m) for m in args.heart_setup]
+    if setup:
+        print()
+        print(format_setup(setup))
     if args.json:
-        write_json(args.json, rows_as_dicts(rows))  # a list of rows; the oracle is one of them
+        # A list of rows: the solver rows (the oracle is one of them), then the setup rows.
+        write_json(args.json, rows_as_dicts(rows) + rows_as_dicts(setup))
     return 0
