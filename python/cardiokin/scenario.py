@@ -13,7 +13,7 @@ Example::
     resolution = "B"
 
     [fibers]
-    method = "rule"               # rule | strokes | file | model
+    method = "rule"               # rule | strokes | file | model | circumferential
     helix_endo = 60.0
     helix_epi = -60.0
 
@@ -40,10 +40,11 @@ from pathlib import Path
 from typing import Any
 
 from cardiokin.errors import InputError
+from cardiokin.labels import HEART_LABEL_NAMES
 
 BUILTIN_MODELS = ("four-chamber", "lv-cylinder", "lv-ellipsoid", "biv-ellipsoid")
 RESOLUTIONS = ("A", "B", "C")
-FIBER_METHODS = ("rule", "strokes", "file", "model")
+FIBER_METHODS = ("rule", "strokes", "file", "model", "circumferential")
 ACTIVATION_METHODS = ("none", "file", "pacing")
 WEIGHTS = ("anisotropic", "isotropic")
 
@@ -55,6 +56,8 @@ class ModelSpec:
     file: Path | None = None
     surfaces: dict[str, Path] = field(default_factory=dict)
     scale: float = 1.0
+    #: Give every vertex and tet this heart label (a file without labels, e.g. one atrium).
+    label: str | None = None
     options: dict[str, Any] = field(default_factory=dict)
 
 
@@ -209,6 +212,8 @@ def _check(s: Scenario) -> None:
     if m.builtin is not None:
         _one_of("model.builtin", m.builtin, BUILTIN_MODELS)
     _one_of("model.resolution", m.resolution, RESOLUTIONS)
+    if m.label is not None:
+        _one_of("model.label", m.label, tuple(HEART_LABEL_NAMES.values()))
     if not m.scale > 0:
         raise InputError(f"model.scale must be positive, got {m.scale}")
     _one_of("fibers.method", s.fibers.method, FIBER_METHODS)

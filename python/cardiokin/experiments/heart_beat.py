@@ -49,7 +49,7 @@ def build_model(s: Scenario, cache_dir: Path | None = None) -> tuple[Model, dict
 
     def build() -> Model:
         started = time.perf_counter()
-        model, notes = with_landmarks(_geometry(s))
+        model, notes = with_landmarks(_relabelled(_geometry(s), s.model.label))
         info["geometry_s"] = time.perf_counter() - started
         if notes:
             info["landmark_notes"] = notes
@@ -92,8 +92,25 @@ def _geometry(s: Scenario) -> Model:
     return read_model(m.file, scale=m.scale, **m.options)
 
 
+def _relabelled(model: Model, label: str | None) -> Model:
+    """The whole model under one heart label (for a file that carries none)."""
+    if label is None:
+        return model
+    ids = {v: k for k, v in HEART_LABEL_NAMES.items()}
+    return Model(model.points, model.tets, fibers=model.fibers,
+                 labels=np.full(model.n_vertices, ids[label]), label_names=HEART_LABEL_NAMES,
+                 masses=model.masses, density=model.density, surfaces=model.surfaces,
+                 vertex_groups=model.vertex_groups, point_data=model.point_data,
+                 axis=model.axis, name=model.name,
+                 cell_labels=np.full(model.n_tets, ids[label]))
+
+
 def _with_fibers(model: Model, s: Scenario, info: dict[str, Any]) -> Model:
     f = s.fibers
+    if f.method == "circumferential":
+        from cardiokin.fibers.analytic import circumferential_fibers
+
+        return _replace(model, circumferential_fibers(model.points, model.axis), {})
     if f.method == "model" or (s.model.builtin == "lv-cylinder" and f.method == "rule"):
         model.require_fibers()
         return model
@@ -203,8 +220,9 @@ def _simulation(model: Model, s: Scenario, timing_kwargs: dict[str, Any]) -> Sim
 
 
 def _add_measures(sim: Simulation, model: Model) -> LVMeasures | None:
-    for name, measure in chamber_measures(model).items():
-        sim.add_measure(name, measure)
+    if model_chambers(model):  # a model without endocardial surfaces beats unmeasured
+        for name, measure in chamber_measures(model).items():
+            sim.add_measure(name, measure)
     try:
         lv = LVMeasures(model)
     except InputError:
@@ -235,7 +253,7 @@ def _beat(sim: Simulation, model: Model, s: Scenario, activation: np.ndarray, ou
 
 def _summary(model: Model, s: Scenario, rec: Recording, has_lv: bool) -> dict[str, Any]:
     volumes = {c: rec.measure(c + ML_SUFFIX) for c in model_chambers(model)}
-    chambers = chamber_summary(volumes, rec.times)
+    chambers = chamber_summary(volumes, rec.times) if volumes else {}
     summary: dict[str, Any] = {
         "model": model.name, "vertices": model.n_vertices, "tets": model.n_tets,
         "frames": len(rec.times) - 1, "ms_per_frame": rec.ms_per_frame,

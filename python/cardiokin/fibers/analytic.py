@@ -82,3 +82,27 @@ def _depth(depth: ArrayLike) -> NDArray[np.float64]:
         i = int(np.argmax(bad))
         raise InputError(f"depth of vertex {i} is {d[i]}; depths must lie in [0, 1]")
     return d
+
+
+def circumferential_fibers(points: ArrayLike, axis: ArrayLike | None = None
+                           ) -> NDArray[np.float64]:
+    """Unit fibres running around an axis through the centroid of `points` (mm).
+
+    A simple rule for a single chamber without tagged surfaces (an atrium, say). The axis
+    defaults to the points' direction of largest extent (principal axis); points on the
+    axis itself take the mean direction of the others' as a placeholder, e_x ⊥ axis.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    centre = p.mean(axis=0)
+    if axis is None:
+        _, _, vt = np.linalg.svd(p - centre, full_matrices=False)
+        a = vt[0]
+    else:
+        a = _unit(axis, "axis")
+    around = np.cross(a, p - centre)
+    length = np.linalg.norm(around, axis=1)
+    tiny = length <= 1e-9 * max(float(length.max(initial=0.0)), 1e-300)
+    fallback = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    around[tiny] = fallback
+    length[tiny] = np.linalg.norm(fallback)
+    return np.asarray(around / length[:, None], dtype=np.float64)
