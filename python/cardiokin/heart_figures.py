@@ -67,13 +67,20 @@ def plot_contraction_curves(curves: Mapping[str, ContractionCurve], cycle: float
     return save_png(fig, out_png, dpi)
 
 
+#: Viewing azimuth about the long axis (degrees): oblique, so both ventricles show.
+VIEW_AZIMUTH_DEG = 40.0
+
+
 def _view_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Screen right, screen up (the long axis) and the direction towards the viewer."""
     up = axis / np.linalg.norm(axis)
     helper = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     right = np.cross(up, helper)
     right /= np.linalg.norm(right)
-    return right, up, np.cross(right, up)
+    towards = np.cross(right, up)
+    a = np.radians(VIEW_AZIMUTH_DEG)
+    c, s = np.cos(a), np.sin(a)
+    return c * right + s * towards, up, c * towards - s * right
 
 
 def _draw_surface(ax: Axes, points: np.ndarray, triangles: np.ndarray,
