@@ -3,14 +3,13 @@
 
 use crate::contraction::{contraction_tensor, fiber_scaling};
 use crate::error::{input, CoreError};
-use crate::lanes::{lane, F64x4, Real, LANES};
+use crate::lanes::LANES;
 use crate::linalg::{add, is_finite3, mat_mul, mat_vec, norm, scale, sub, tet_volume, Mat3, Vec3};
 use crate::parallel::Pool;
 use crate::regions::Regions;
 use crate::rotation::{nearest_rotation_warm, nearest_rotations};
 use crate::volume::{correction_step, tissue_volume, Boundary};
 use crate::weights::{region_weights, WeightModel};
-use packed::PackedRegions;
 
 /// Default velocity damping ζ: 1 removes the carried-over velocity each frame, so the shape
 /// follows the contraction curve without ringing (see docs/decisions.md).
@@ -89,8 +88,6 @@ struct Setup {
     rest_centre: Vec<Vec3>,
     boundary: Boundary,
     rest_volume: f64,
-    /// The same regions packed four to a group for the lane-parallel gather.
-    packed: PackedRegions,
 }
 
 /// The result of one region's shape matching as an affine map of the rest positions:
@@ -145,7 +142,6 @@ impl Solver {
         let weights = region_weights(&regions, rest, &fibers, masses, model);
         let (inv_weight_sum, rest_centre) = rest_centres(&regions, &weights, rest);
         let blend = blend_weights(&regions, &weights);
-        let packed = PackedRegions::new(&regions, &weights);
         let boundary = Boundary::from_tets(n, tets);
         let rest_volume = tissue_volume(rest, tets);
         let pool = Pool::new(threads).map_err(CoreError::Input)?;
@@ -160,7 +156,6 @@ impl Solver {
             rest_centre,
             boundary,
             rest_volume,
-            packed,
         };
         Ok(Solver {
             setup,
@@ -216,7 +211,7 @@ impl Solver {
             + size_of::<Mat3>()
             + size_of::<RegionFit>()
             + size_of::<f64>();
-        let pairs = s.regions.members.len() * (size_of::<u32>() + 2 * size_of::<f64>()) + s.packed.bytes();
+        let pairs = s.regions.members.len() * (size_of::<u32>() + 2 * size_of::<f64>());
         let boundary = s.boundary.faces.len() * (size_of::<[u32; 3]>() + 3 * (size_of::<(u32, u8)>()));
         self.n_vertices() * per_vertex
             + pairs
@@ -300,7 +295,8 @@ impl Solver {
                     }
                     continue;
                 }
-                let moments = group_moments(s, shape, &tensors[r0..r0 + LANES], r0 / LANES);
+                let moments: [(Mat3, Vec3); LANES] =
+                    std::array::from_fn(|l| region_moment(s, shape, &tensors[r0 + l], r0 + l));
                 let guesses = std::array::from_fn(|l| group[l].eigenvalue);
                 let (rotations, eigenvalues) = nearest_rotations(&moments.map(|m| m.0), guesses);
                 for (l, fit) in group.iter_mut().enumerate() {
@@ -411,37 +407,6 @@ fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3)
     (mat_mul(&m, tensor), centre)
 }
 
-/// `region_moment` for the four regions of a packed group, bit-identical lane by lane.
-#[inline]
-fn group_moments(s: &Setup, y: &[Vec3], tensors: &[Mat3], group: usize) -> [(Mat3, Vec3); LANES] {
-    let first = group * LANES;
-    let anchor: [Vec3; LANES] = std::array::from_fn(|l| y[first + l]);
-    let c0: [Vec3; LANES] = std::array::from_fn(|l| s.rest_centre[first + l]);
-    let zero = F64x4::splat(0.0);
-    let mut sum = [zero; 3];
-    let mut m = [[zero; 3]; 3];
-    for slot in s.packed.slots(group) {
-        let idx = s.packed.members[slot];
-        let w = s.packed.weights[slot];
-        let p: [F64x4; 3] =
-            std::array::from_fn(|a| F64x4(std::array::from_fn(|l| y[idx[l] as usize][a] - anchor[l][a])));
-        let q: [F64x4; 3] =
-            std::array::from_fn(|a| F64x4(std::array::from_fn(|l| s.rest[idx[l] as usize][a] - c0[l][a])));
-        for a in 0..3 {
-            let wp = w * p[a];
-            sum[a] = sum[a] + wp;
-            for b in 0..3 {
-                m[a][b] = m[a][b] + wp * q[b];
-            }
-        }
-    }
-    std::array::from_fn(|l| {
-        let sum_l = [sum[0].0[l], sum[1].0[l], sum[2].0[l]];
-        let centre = add(anchor[l], scale(sum_l, s.inv_weight_sum[first + l]));
-        (mat_mul(&lane(&m, l), &tensors[l]), centre)
-    })
-}
-
 /// g_i^r = R T (x0_i − c0_r) + c_r as an affine map of x0_i (eq. 6).
 #[inline]
 fn region_fit(s: &Setup, tensor: &Mat3, r: usize, rotation: &Mat3, centre: Vec3, eigenvalue: f64) -> RegionFit {
@@ -539,8 +504,6 @@ fn check_inputs(rest: &[Vec3], tets: &[[u32; 4]], fibers: &[Vec3], masses: &[f64
     }
     Ok(())
 }
-
-mod packed;
 
 #[cfg(test)]
 mod tests;
