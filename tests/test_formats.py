@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 import zlib
 from pathlib import Path
 from typing import Any
@@ -59,21 +60,22 @@ def icosphere(radius: float = 10.0, subdivisions: int = 2,
              (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
     for _ in range(subdivisions):
         cache: dict[tuple[int, int], int] = {}
-
-        def mid(a: int, b: int) -> int:
-            key = (min(a, b), max(a, b))
-            if key not in cache:
-                m = verts[a] + verts[b]
-                verts.append(m / np.linalg.norm(m))
-                cache[key] = len(verts) - 1
-            return cache[key]
-
         new = []
         for a, b, c in faces:
-            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            ab, bc, ca = (_midpoint(verts, cache, u, v) for u, v in ((a, b), (b, c), (c, a)))
             new += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
         faces = new
     return np.array(verts) * radius + np.array(centre), np.array(faces, dtype=np.int64)
+
+
+def _midpoint(verts: list[np.ndarray], cache: dict[tuple[int, int], int], a: int,
+              b: int) -> int:
+    key = (min(a, b), max(a, b))
+    if key not in cache:
+        m = verts[a] + verts[b]
+        verts.append(m / np.linalg.norm(m))
+        cache[key] = len(verts) - 1
+    return cache[key]
 
 
 def write_surface(path: Path, points: np.ndarray, tris: np.ndarray, **kwargs: Any) -> Path:
@@ -168,9 +170,10 @@ def test_vtu_cell_labels_and_names_from_a_namemap(tmp_path: Path) -> None:
     model = block_model()
     boundary = model.boundary_triangles()
     epi, endo = boundary[:12, ::-1], boundary[12:20]
-    interior = np.array([[0, 1, 2]]) if not {(0, 1, 2)} <= directed(boundary) else None
-    cap = model.tets[:1, :3] if interior is None else interior
-    tris = np.concatenate([epi, endo, cap])
+    outside = {tuple(sorted(f)) for f in boundary.tolist()}
+    cap = next(f for t in model.tets.tolist() for f in ([t[0], t[1], t[2]], [t[1], t[2], t[3]])
+               if tuple(sorted(f)) not in outside)  # a face inside the tissue
+    tris = np.concatenate([epi, endo, [cap]])
     sid = np.concatenate([np.full(12, 34721.0), np.full(8, 34722.0), [1001.0]])
     mesh = meshio.Mesh(model.points, [("tetra", model.tets), ("triangle", tris)],
                        cell_data={"_volume-id": [np.full(model.n_tets, 7), np.zeros(len(tris))],
@@ -258,9 +261,9 @@ def test_vtu_refusals_name_the_problem(tmp_path: Path) -> None:
     with pytest.raises(MeshError, match=rf"tet 5: references vertex .*{len(p) + 3}.*0\.\."
                                         rf"{len(p) - 1}"):
         read_model(_vtu(tmp_path / "index.vtu", p, wrong))
-    flat = np.vstack([p, p[t[0, :3]].mean(axis=0)])
-    with pytest.raises(MeshError, match="tet 0: tet is degenerate"):
-        read_model(_vtu(tmp_path / "flat.vtu", flat, np.array([[*t[0, :3], len(p)]])))
+    flat = np.vstack([p, p[t[0, :3]].mean(axis=0)])  # a new vertex in the middle of a face
+    with pytest.raises(MeshError, match=f"tet {len(t)}: tet is degenerate"):
+        read_model(_vtu(tmp_path / "flat.vtu", flat, np.vstack([t, [*t[0, :3], len(p)]])))
     with pytest.raises(MeshError, match=r"tet 3: the same tet as .*tet 1"):
         read_model(_vtu(tmp_path / "twice.vtu", p, np.vstack([t[:3], t[1:2, [1, 0, 2, 3]],
                                                                t[3:]])))
@@ -364,7 +367,7 @@ def test_gmsh_physical_groups_become_labels_and_surfaces(tmp_path: Path,
     area = 0.0
     for a, b, c in model.points[model.surfaces["epicardium"]]:
         area += np.linalg.norm(np.cross(b - a, c - a)) / 2
-    np.testing.assert_allclose(area, 500.0, rtol=1e-12)  # five 10 × 10 faces
+    np.testing.assert_allclose(area, 500.0, rtol=1e-12)  # five 10 × 10 faces; rounding
     assert any("'interface'" in n and "left out" in n for n in got.notes)
 
 
@@ -408,7 +411,8 @@ def write_tetgen(stem: Path, points: np.ndarray, tets: np.ndarray | None = None,
                  node_marker: bool = False) -> Path:
     lines = [f"{len(points)} 3 0 {int(node_marker)}  # header", ""]
     for i, x in enumerate(points):
-        lines.append(f"{i + base} {x[0]!r} {x[1]!r} {x[2]!r}" + (" 1" if node_marker else ""))
+        lines.append(f"{i + base} {' '.join(map(repr, x.tolist()))}"
+                     + (" 1" if node_marker else ""))
     stem.with_suffix(".node").write_text("\n".join(lines) + "\n")
     if tets is not None:
         attr = 0 if regions is None else 1
@@ -504,15 +508,15 @@ def write_carp(stem: Path, points_um: np.ndarray, tets: np.ndarray,
                regions: np.ndarray | None = None, lon: np.ndarray | None = None,
                header: bool = True) -> Path:
     stem.with_suffix(".pts").write_text(
-        f"{len(points_um)}\n" + "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in points_um))
+        f"{len(points_um)}\n" + "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in points_um.tolist()))
     tags = regions if regions is not None else [None] * len(tets)
     stem.with_suffix(".elem").write_text(f"{len(tets)}\n" + "".join(
         f"Tt {a} {b} {c} {d}" + ("" if r is None else f" {r}") + "\n"
-        for (a, b, c, d), r in zip(tets, tags, strict=True)))
+        for (a, b, c, d), r in zip(tets.tolist(), tags, strict=True)))
     if lon is not None:
         head = f"{lon.shape[1] // 3}\n" if header else ""
         stem.with_suffix(".lon").write_text(head + "".join(
-            " ".join(repr(v) for v in row) + "\n" for row in lon))
+            " ".join(repr(v) for v in row) + "\n" for row in lon.tolist()))
     return stem.with_suffix(".elem")
 
 
@@ -592,9 +596,13 @@ def test_hollow_sphere_is_one_volume_with_a_cavity(tmp_path: Path) -> None:
     inner, ti = icosphere(6.0)
     p = np.vstack([outer, inner])
     t = np.vstack([to, ti + len(outer)])  # inner shell wound outward too: winding is ignored
-    got = read_model(write_surface(tmp_path / "hollow.obj", p, t))
+    path = write_surface(tmp_path / "hollow.obj", p, t)
     expected = signed_volume(outer, to) - signed_volume(inner, ti)
-    np.testing.assert_allclose(got.total_volume(), expected, rtol=VOLUME_RTOL)
+    np.testing.assert_allclose(read_model(path).total_volume(), expected, rtol=VOLUME_RTOL)
+    # Remeshed, the cavity must stay a cavity (filled, the volume would be 30 % more). The
+    # new 2 mm triangles are chords of the input facets: measured 0.7 % less volume.
+    remeshed = read_model(path, edge_length=2.0)
+    np.testing.assert_allclose(remeshed.total_volume(), expected, rtol=0.015)
 
 
 def test_remeshing_to_an_edge_length_and_scale(tmp_path: Path) -> None:
@@ -605,16 +613,22 @@ def test_remeshing_to_an_edge_length_and_scale(tmp_path: Path) -> None:
     lengths = np.linalg.norm(edges - np.roll(edges, 1, axis=1), axis=2)
     # gmsh sizes within a factor ~1.5 of the target on a smooth sphere
     assert 2.0 < np.median(lengths) < 4.5
-    # A remeshed sphere of radius 10 mm: the polyhedral volume is a few % below 4/3 π r³.
-    np.testing.assert_allclose(got.model.total_volume(), 4 / 3 * np.pi * 1000, rtol=0.06)
+    # 3 mm chords across the facets of the 10 mm input polyhedron: measured 2.6 % less.
+    np.testing.assert_allclose(got.model.total_volume(), 1000 * signed_volume(p, t), rtol=0.04)
     assert "remeshed at 3 mm" in got.notes[-1]
 
 
 def test_surface_refusals_name_edge_vertex_or_triangles(tmp_path: Path) -> None:
     p, t = icosphere(subdivisions=1)
-    with pytest.raises(MeshError, match=r"open: edge \[\d+, \d+\] belongs to triangle \d+ only "
-                                        r"\(3 such edges\)"):
-        read_model(write_surface(tmp_path / "open.obj", p, t[1:]))
+    with pytest.raises(MeshError, match=r"open: edge .* mm\) belongs to triangle \d+ only "
+                                        r"\(3 such edges\)") as info:
+        read_model(write_surface(tmp_path / "open.obj", p, t[1:]))  # triangle 0 removed
+    found = re.search(r"edge \[(\d+), (\d+)\] \(\((.*?)\) to", str(info.value))
+    assert found is not None
+    a, b = int(found[1]), int(found[2])
+    assert {a, b} <= set(t[0].tolist())  # an edge of the removed triangle
+    corner = [float(x) for x in found[3].split(",")]
+    np.testing.assert_allclose(corner, p[a], atol=1e-3)  # printed with 4 digits
     q, s = icosphere(subdivisions=1, centre=(30.0, 0, 0))
     shared = np.vstack([p, q])
     two = np.vstack([t, s + len(p)])
@@ -626,9 +640,10 @@ def test_surface_refusals_name_edge_vertex_or_triangles(tmp_path: Path) -> None:
         read_model(write_surface(tmp_path / "nm.obj", shared, glued))
     tip = two.copy()
     tip[tip == s[0, 0] + len(p)] = t[0, 0]  # the spheres touch at one vertex
-    with pytest.raises(MeshError, match=rf"non-manifold: vertex {t[0, 0]} joins separate fans"):
+    with pytest.raises(MeshError,
+                       match=rf"non-manifold: vertex {t[0, 0]} at \(.*\) mm joins separate fans"):
         read_model(write_surface(tmp_path / "tip.obj", shared, tip))
-    r, u = icosphere(subdivisions=1, centre=(5.0, 0, 0))
+    r, u = icosphere(subdivisions=1, centre=(5.0, 0.37, 0.71))  # generic: no coplanar edges
     crossing = np.vstack([p, r])
     with pytest.raises(MeshError, match=r"self-intersecting: triangles \d+ .* and \d+ .* cross"):
         read_model(write_surface(tmp_path / "x.obj", crossing, np.vstack([t, u + len(p)])))
@@ -640,8 +655,12 @@ def test_surface_refusals_name_edge_vertex_or_triangles(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="e.stl: file is empty"):
         read_model(tmp_path / "e.stl")
     (tmp_path / "bad.ply").write_text("ply\nformat ascii 1.0\nelement vertex 3\n")
-    with pytest.raises(InputError, match="bad.ply: cannot read"):
+    with pytest.raises(InputError, match="bad.ply: truncated: the PLY header has no end_"):
         read_model(tmp_path / "bad.ply")
+    good = write_surface(tmp_path / "good.ply", p, t).read_bytes()
+    (tmp_path / "cut.ply").write_bytes(good[: len(good) // 2])
+    with pytest.raises(InputError, match="cut.ply: cannot read as PLY"):
+        read_model(tmp_path / "cut.ply")
 
 
 def test_self_intersection_test_finds_exactly_the_crossing_pairs() -> None:
@@ -663,12 +682,13 @@ def test_winding_number_inside_and_outside() -> None:
 
 # -- VTP ----------------------------------------------------------------------------------
 
-def _vtk_binary(values: np.ndarray, compress: bool) -> bytes:
+def _vtk_binary(values: np.ndarray, compress: bool) -> tuple[bytes, bytes]:
+    """(header, data) as VTK writes them: [nbytes] raw, or [1, size, size, csize] zlib."""
     raw = np.ascontiguousarray(values).tobytes()
     if not compress:
-        return np.array([len(raw)], "<u4").tobytes() + raw
+        return np.array([len(raw)], "<u4").tobytes(), raw
     body = zlib.compress(raw)
-    return np.array([1, len(raw), len(raw), len(body)], "<u4").tobytes() + body
+    return np.array([1, len(raw), len(raw), len(body)], "<u4").tobytes(), body
 
 
 def write_vtp(path: Path, points: np.ndarray, tris: np.ndarray, mode: str,
@@ -684,10 +704,11 @@ def write_vtp(path: Path, points: np.ndarray, tris: np.ndarray, mode: str,
         head = f'<DataArray type="{vtype}" Name="{name}" NumberOfComponents="{ncomp}"'
         if mode == "ascii":
             text = f'{head} format="ascii">{" ".join(map(repr, values.ravel().tolist()))}'
-        elif mode == "binary":
-            text = f'{head} format="binary">{base64.b64encode(_vtk_binary(values, True)).decode()}'
+        elif mode == "binary":  # VTK encodes the header and the data separately
+            text = f'{head} format="binary">' + "".join(
+                base64.b64encode(part).decode() for part in _vtk_binary(values, True))
         else:
-            chunk = _vtk_binary(values, False)
+            chunk = b"".join(_vtk_binary(values, False))
             text = f'{head} format="appended" offset="{offset}">'
             blob += chunk
             offset += len(chunk)
@@ -811,6 +832,8 @@ def test_surface_set_refuses_an_open_result(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="repeat after normalising"):
         read_surface_set({"LV endocardium": tmp_path / "a.obj",
                           "lv_endocardium": tmp_path / "a.obj"})
+    with pytest.raises(InputError, match="a nodes file is only for index-only"):
+        read_surface_set({"epicardium": tmp_path / "a.obj"}, nodes=tmp_path / "a.node")
     with pytest.raises(InputError, match="does not take edge_size"):
         read_surface_set({"a": tmp_path / "a.obj"}, edge_size=1.0)
 
@@ -877,7 +900,7 @@ def test_real_rodero_lv_with_named_surfaces() -> None:
 @pytest.mark.parametrize("name, volume", [("la", 25.7e3), ("ra", 27.7e3)])
 def test_real_strocchi_atria(name: str, volume: float) -> None:
     path = _need("pyansys-heart-tets", f"strocchi01_{name}_input.vtu")
-    m = _timed_read(f"strocchi01_{name}", path)
+    m = _valid_read(path)
     assert m.total_volume() == pytest.approx(volume, rel=0.01)  # SOURCE.md, 3 digits
     assert {"trans", "ab"} <= set(m.point_data)
 
@@ -936,4 +959,5 @@ def test_real_whole_heart_template_lv_myocardium() -> None:
     with pytest.raises(MeshError, match="self-intersecting.*7 regions in RegionId"):
         read(path, scale=250.0)
     m = _valid_read(path, scale=250.0, region=1, edge_length=5.0)
+    # the unremeshed region encloses 131.9 mL; the 5 mm remesh cuts chords (measured -0.6 %)
     assert m.total_volume() == pytest.approx(131.9e3, rel=0.02)

@@ -19,9 +19,12 @@ volume-weighted, sign-invariant axis average).
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import inspect
+import io
 import re
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -402,6 +405,25 @@ def boundary_surfaces(tets: IntArray, tris: IntArray, ids: IntArray,
         tri = boundary[rows]
         surfaces[name] = tri if previous is None else np.concatenate([previous, tri])
     return surfaces, notes
+
+
+def meshio_read(path: Path, file_format: str | None, what: str) -> Any:
+    """meshio.read, quiet, with every failure (meshio even calls sys.exit) an InputError."""
+    import meshio
+
+    if path.stat().st_size == 0:
+        raise InputError(f"{path.name}: file is empty")
+    chatter = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter), \
+                warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # e.g. an overflow in meshio's STL sniffing
+            return meshio.read(path, file_format=file_format)
+    except (Exception, SystemExit) as exc:  # malformed or truncated files raise many types
+        detail = f"{type(exc).__name__}: {exc}" if not isinstance(exc, SystemExit) else (
+            chatter.getvalue() or "unreadable")
+        detail = " ".join(detail.split())
+        raise InputError(f"{path.name}: cannot read as {what} ({detail})") from None
 
 
 def make_model(source: str, **kwargs: Any) -> Model:

@@ -15,7 +15,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from cardiokin.errors import InputError, MeshError
+from cardiokin.errors import MeshError
 from cardiokin.io.formats import (
     Imported,
     IntArray,
@@ -26,6 +26,7 @@ from cardiokin.io.formats import (
     check_scale,
     integer_labels,
     make_model,
+    meshio_read,
     orient_tets,
     relabel,
     renumber,
@@ -40,13 +41,7 @@ _IGNORED = ("vertex", "line")
 
 
 def _load(path: Path) -> meshio.Mesh:
-    if path.stat().st_size == 0:
-        raise InputError(f"{path.name}: file is empty")
-    try:
-        return meshio.read(path, file_format="gmsh")
-    except Exception as exc:  # meshio raises many types for a malformed or truncated file
-        raise InputError(f"{path.name}: cannot read as a gmsh .msh file "
-                         f"({type(exc).__name__}: {exc})") from None
+    return meshio_read(path, "gmsh", "a gmsh .msh file")
 
 
 def _group_names(mesh: meshio.Mesh, dim: int) -> dict[int, str]:

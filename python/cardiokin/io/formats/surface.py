@@ -1,10 +1,11 @@
 """Closed triangle surfaces (STL, OBJ, PLY via meshio; VTP read here) → tet models (gmsh).
 
 The surface must be closed, manifold and free of self-intersections; anything else is
-refused with the offending edge, vertex or triangle pair (0-based triangle numbers in file
-order), never repaired. Only the vertices the triangles use are kept (a surface file may
-list others). The surface is a set of shells; a shell inside another bounds a cavity, so the
-tissue lies between even and odd nesting depths (a hollow sphere is one volume with a hole).
+refused with the offending edge, vertex (with its coordinates) or triangle pair, numbered
+from 0 in file order (the triangles of the chosen region, when one is chosen), never
+repaired. Only the vertices the triangles use are kept (a surface file may list others).
+The surface is a set of shells; a shell inside another bounds a cavity, so the tissue lies
+between even and odd nesting depths (a hollow sphere is one volume with a hole).
 
 ``edge_length`` (mm) remeshes the surface with gmsh to that target size first (gmsh
 classifies the triangles into smooth patches at a 40° feature angle and reparametrizes
@@ -26,7 +27,6 @@ from pathlib import Path
 from typing import Any
 
 import gmsh
-import meshio
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -37,10 +37,10 @@ from cardiokin.io.formats import (
     FloatArray,
     Imported,
     IntArray,
-    check_finite_points,
     check_scale,
     integer_labels,
     make_model,
+    meshio_read,
     names_list,
 )
 from cardiokin.model import Model, boundary_triangles
@@ -214,12 +214,13 @@ def _vtp_triangles(piece: ET.Element, dec: _VtpDecoder, name: str) -> IntArray:
 
 def _read_meshio(path: Path) -> tuple[FloatArray, IntArray, dict[str, np.ndarray],
                                       dict[str, np.ndarray]]:
-    if path.stat().st_size == 0:
-        raise InputError(f"{path.name}: file is empty")
-    try:
-        mesh = meshio.read(path)
-    except Exception as exc:  # meshio raises many types for a malformed or truncated file
-        raise InputError(f"{path.name}: cannot read ({type(exc).__name__}: {exc})") from None
+    if path.suffix.lower() == ".ply":
+        with path.open("rb") as f:
+            head = f.read(1 << 20)
+        # meshio loops forever on a PLY header without its end.
+        if head.startswith(b"ply") and b"end_header" not in head:
+            raise InputError(f"{path.name}: truncated: the PLY header has no end_header")
+    mesh = meshio_read(path, None, path.suffix.lstrip(".").upper())
     other = [f"{len(b.data)} {b.type}" for b in mesh.cells if b.type != "triangle"]
     if other:
         raise MeshError(f"{path.name}: has {', '.join(other)} cells; only triangles")
@@ -234,7 +235,7 @@ def _read_meshio(path: Path) -> tuple[FloatArray, IntArray, dict[str, np.ndarray
 
 def read_triangles(path: Path, scale: float = 1.0, region: int | None = None,
                    region_array: str = "RegionId") -> tuple[FloatArray, IntArray, list[str]]:
-    """Points (only those used, scaled) and triangles of a surface file, with notes."""
+    """Points (scaled; the file's numbering) and triangles of a surface file, with notes."""
     factor = check_scale(scale)
     reader = read_vtp if path.suffix.lower() == ".vtp" else _read_meshio
     points, tris, point_arrays, cell_arrays = reader(path)
@@ -252,15 +253,25 @@ def read_triangles(path: Path, scale: float = 1.0, region: int | None = None,
     if region is not None:
         tris = _select_region(tris, point_arrays, cell_arrays, region, region_array, path.name)
         notes.append(f"region {region_array} = {region}: {len(tris)} triangles")
+    used = np.zeros(len(points), dtype=bool)
+    used[tris.ravel()] = True
+    if not used.all():
+        notes.append(f"{np.count_nonzero(~used)} vertices of {path.name} are on no triangle "
+                     "(not used)")
+    pts = points * factor
+    bad = np.flatnonzero(used & ~np.all(np.isfinite(pts), axis=1))
+    if bad.size:
+        raise MeshError(f"{path.name}: vertex {bad[0]} has a non-finite coordinate "
+                        f"{pts[bad[0]].tolist()} ({bad.size} such vertices on triangles)")
+    return pts, tris, notes
+
+
+def _compact(points: FloatArray, tris: IntArray) -> tuple[FloatArray, IntArray]:
+    """Only the vertices the triangles use, renumbered in order."""
     used = np.unique(tris)
-    if len(used) < len(points):
-        notes.append(f"{len(points) - len(used)} vertices of {path.name} are on no triangle "
-                     "(kept out)")
     table = np.full(len(points), -1, dtype=np.int64)
     table[used] = np.arange(len(used))
-    pts = points[used] * factor
-    check_finite_points(pts, lambda i: f"{path.name}")
-    return pts, table[tris], notes
+    return points[used], table[tris]
 
 
 def _region_values(point_arrays: Mapping[str, np.ndarray],
@@ -316,6 +327,10 @@ def _edges(tris: IntArray) -> tuple[IntArray, IntArray, IntArray]:
     return unique, inverse, counts
 
 
+def _fmt_point(x: FloatArray) -> str:
+    return "(" + ", ".join(f"{v:.4g}" for v in x) + ")"
+
+
 def check_closed_manifold(points: FloatArray, tris: IntArray, source: str) -> None:
     """Refuse degenerate or repeated triangles, open or non-manifold edges and vertices."""
     p = points[tris]
@@ -335,20 +350,21 @@ def check_closed_manifold(points: FloatArray, tris: IntArray, source: str) -> No
                         f"(vertices {tris[i].tolist()}; {again.size} repeated triangles)")
     unique, inverse, counts = _edges(tris)
     owner = np.arange(len(inverse)) // 3
-    for bad, what in ((counts == 1, "open: edge {e} belongs to triangle {t} only"),
-                      (counts > 2, "non-manifold: edge {e} is shared by triangles {t}")):
+    for bad, what in ((counts == 1, "open: edge {e} {at} belongs to triangle {t} only"),
+                      (counts > 2, "non-manifold: edge {e} {at} is shared by triangles {t}")):
         edges = np.flatnonzero(bad)
         if edges.size:
             e = int(edges[0])
             t = owner[inverse == e].tolist()
-            raise MeshError(f"{source}: " + what.format(e=unique[e].tolist(),
+            at = "({} to {} mm)".format(*(_fmt_point(points[v]) for v in unique[e]))
+            raise MeshError(f"{source}: " + what.format(e=unique[e].tolist(), at=at,
                                                          t=t[0] if len(t) == 1 else t)
                             + f" ({edges.size} such edges)")
-    _check_vertex_fans(tris, unique, inverse, source)
+    _check_vertex_fans(points, tris, unique, inverse, source)
 
 
-def _check_vertex_fans(tris: IntArray, unique: IntArray, inverse: IntArray,
-                       source: str) -> None:
+def _check_vertex_fans(points: FloatArray, tris: IntArray, unique: IntArray,
+                       inverse: IntArray, source: str) -> None:
     """Each vertex's triangles must form one fan (two cones touching at a tip do not).
 
     Corners (triangle, vertex) are joined across every edge through that vertex; a
@@ -375,8 +391,9 @@ def _check_vertex_fans(tris: IntArray, unique: IntArray, inverse: IntArray,
     if multiple.size:
         v = int(multiple[0])
         ts = np.flatnonzero(np.any(tris == v, axis=1)).tolist()
-        raise MeshError(f"{source}: non-manifold: vertex {v} joins separate fans of triangles "
-                        f"(its triangles: {ts[:8]}; {multiple.size} such vertices)")
+        raise MeshError(f"{source}: non-manifold: vertex {v} at {_fmt_point(points[v])} mm "
+                        f"joins separate fans of triangles (its triangles: {ts[:8]}; "
+                        f"{multiple.size} such vertices)")
 
 
 def _orient3d(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> FloatArray:
@@ -395,7 +412,7 @@ def _segment_crosses(p: FloatArray, q: FloatArray, a: FloatArray, b: FloatArray,
 
 
 def _candidate_pairs(points: FloatArray, tris: IntArray) -> IntArray:
-    """Pairs (i < j) of triangles whose bounding spheres overlap."""
+    """Pairs (i < j) of triangles whose bounding spheres and boxes overlap."""
     p = points[tris]
     centre = p.mean(axis=1)
     radius = np.linalg.norm(p - centre[:, None], axis=2).max(axis=1)
@@ -412,7 +429,20 @@ def _candidate_pairs(points: FloatArray, tris: IntArray) -> IntArray:
     if big.size:
         pairs = unique_rows(pairs)[0]
     gap = np.linalg.norm(centre[pairs[:, 0]] - centre[pairs[:, 1]], axis=1)
-    return pairs[gap <= radius[pairs[:, 0]] + radius[pairs[:, 1]]]
+    pairs = pairs[gap <= radius[pairs[:, 0]] + radius[pairs[:, 1]]]
+    low, high = p.min(axis=1), p.max(axis=1)
+    overlap = np.all((low[pairs[:, 0]] <= high[pairs[:, 1]])
+                     & (low[pairs[:, 1]] <= high[pairs[:, 0]]), axis=1)
+    return pairs[overlap]
+
+
+def _straddle(points: FloatArray, tris: IntArray, a: IntArray, b: IntArray,
+              eps: float) -> np.ndarray:
+    """Triangle b has vertices strictly on both sides of triangle a's plane (a crossing
+    needs this both ways round; it rejects most neighbouring pairs cheaply)."""
+    p0, p1, p2 = (points[tris[a, k]] for k in range(3))
+    side = np.stack([_orient3d(p0, p1, p2, points[tris[b, k]]) for k in range(3)], axis=1)
+    return np.asarray((side > eps).any(axis=1) & (side < -eps).any(axis=1))
 
 
 def find_self_intersections(points: FloatArray, tris: IntArray) -> IntArray:
@@ -424,6 +454,8 @@ def find_self_intersections(points: FloatArray, tris: IntArray) -> IntArray:
     """
     pairs = _candidate_pairs(points, tris)
     eps = _TOUCH_TOLERANCE * float(np.linalg.norm(np.ptp(points, axis=0))) ** 3
+    pairs = pairs[_straddle(points, tris, pairs[:, 0], pairs[:, 1], eps)
+                  & _straddle(points, tris, pairs[:, 1], pairs[:, 0], eps)]
     hits = []
     for start in range(0, len(pairs), _PAIR_CHUNK):
         chunk = pairs[start:start + _PAIR_CHUNK]
@@ -466,7 +498,7 @@ def check_surface(points: FloatArray, tris: IntArray, source: str) -> None:
 
 def shells(tris: IntArray) -> tuple[int, IntArray]:
     """Connected pieces of a triangle set (through shared edges): count, per-triangle id."""
-    unique, inverse, counts = _edges(tris)
+    _, inverse, counts = _edges(tris)
     order = np.argsort(inverse, kind="stable")
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     first = order[starts] // 3
@@ -682,10 +714,13 @@ def name_boundary(points: FloatArray, tets: IntArray, surf_points: FloatArray,
 
 def volume_from_surface(points: FloatArray, tris: IntArray, source: str,
                         edge_length: float | None = None,
-                        tri_names: list[str] | None = None, name: str = ""
-                        ) -> tuple[Model, list[str]]:
-    """Check, tetrahedralize and (when ``tri_names`` are given) name the boundary."""
-    check_surface(points, tris, source)
+                        tri_names: list[str] | None = None, name: str = "",
+                        checked: bool = False) -> tuple[Model, list[str]]:
+    """Check (unless ``checked``), tetrahedralize and (with ``tri_names``) name the
+    boundary."""
+    if not checked:
+        check_surface(points, tris, source)
+    points, tris = _compact(points, tris)
     vol_points, tets, same = tetrahedralize(points, tris, edge_length, source)
     surfaces: dict[str, IntArray] = {}
     notes = [f"tetrahedralized with gmsh: {len(vol_points)} vertices, {len(tets)} tets"

@@ -110,6 +110,10 @@ def _read_pieces(surfaces: Mapping[str, str | Path], nodes: str | Path | None, s
     blocks: list[FloatArray] = []
     tris: dict[str, IntArray] = {}
     offset = 0
+    if nodes is not None and not index_paths:
+        raise InputError(f"{Path(nodes).name}: a nodes file is only for index-only triangle "
+                         f"files ({', '.join(INDEX_FILES)}); these surfaces carry their own "
+                         "vertices")
     if index_paths:
         if nodes is None:
             raise InputError(f"{', '.join(p.name for p in index_paths.values())}: index-only "
@@ -254,7 +258,7 @@ def read_surface_set(surfaces: Mapping[str, str | Path], nodes: str | Path | Non
     oriented = np.where(flip[:, None], joined[:, ::-1], joined)
     tri_names = np.repeat(names, np.diff(sizes)).tolist()
     model, more = volume_from_surface(points, oriented, source, edge_length, tri_names,
-                                      name="+".join(names))
+                                      name="+".join(names), checked=True)
     notes.append(f"merged {merged} vertices closer than {tol:.3g} mm")
     notes += [f"reversed {p['surface']} piece {p['piece']} ({p['reversed']} of "
               f"{p['triangles']} triangles) to face out of the tissue"

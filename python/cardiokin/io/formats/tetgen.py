@@ -154,11 +154,9 @@ def _from_faces(face_path: Path, points: FloatArray, base: int, edge_length: flo
     from cardiokin.io.formats.surface import volume_from_surface
 
     faces, _, _ = _read_cells(face_path, 3, "faces", base, len(points))
-    used = np.unique(faces)
-    table = renumber(used, len(points))
-    model, more = volume_from_surface(points[used], table[faces], face_path.name, edge_length,
+    model, more = volume_from_surface(points, faces, face_path.name, edge_length,
                                       name=face_path.stem)
-    unused = len(points) - len(used)
+    unused = len(points) - len(np.unique(faces))
     if unused:
         notes.append(f"no .ele: tetrahedralized the .face surface; {unused} nodes on no face "
                      "are not used")

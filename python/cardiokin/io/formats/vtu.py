@@ -34,6 +34,7 @@ from cardiokin.io.formats import (
     check_scale,
     integer_labels,
     make_model,
+    meshio_read,
     names_list,
     orient_tets,
     relabel,
@@ -56,14 +57,8 @@ _WRITE_CELL_LABELS = "_volume-id"
 
 
 def _load(path: Path) -> meshio.Mesh:
-    if path.stat().st_size == 0:
-        raise InputError(f"{path.name}: file is empty")
     fmt = "vtu" if path.suffix.lower() == ".vtu" else "vtk"
-    try:
-        return meshio.read(path, file_format=fmt)
-    except Exception as exc:  # meshio raises many types for a malformed or truncated file
-        raise InputError(f"{path.name}: cannot read as {fmt.upper()} "
-                         f"({type(exc).__name__}: {exc})") from None
+    return meshio_read(path, fmt, fmt.upper())
 
 
 def _namemap(path: Path) -> dict[str, Any]:
