@@ -335,6 +335,17 @@ mod tests {
     use super::*;
     use crate::linalg::{det, mat_mul, transpose};
 
+    /// Deterministic uniform numbers in [-1, 1] (xorshift64).
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state as f64 / u64::MAX as f64) * 2.0 - 1.0
+        }
+    }
+
     fn assert_rotation(r: &Mat3) {
         let rtr = mat_mul(&transpose(r), r);
         for i in 0..3 {
@@ -388,13 +399,7 @@ mod tests {
 
     #[test]
     fn four_lanes_match_the_scalar_path_bit_for_bit() {
-        let mut state = 0x9E3779B97F4A7C15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state as f64 / u64::MAX as f64) * 2.0 - 1.0
-        };
+        let mut next = uniform(0x9E3779B97F4A7C15);
         for round in 0..500 {
             let mut a: [Mat3; LANES] = std::array::from_fn(|_| {
                 [
@@ -420,14 +425,8 @@ mod tests {
 
     #[test]
     fn maximises_the_objective_against_perturbations() {
-        // Deterministic pseudo-random matrices (xorshift), including reflections.
-        let mut state = 0x2545F4914F6CDD1Du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state as f64 / u64::MAX as f64) * 2.0 - 1.0
-        };
+        // Deterministic pseudo-random matrices, including reflections.
+        let mut next = uniform(0x2545F4914F6CDD1D);
         for _ in 0..2000 {
             let a: Mat3 = [
                 [next(), next(), next()],
