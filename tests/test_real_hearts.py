@@ -62,6 +62,8 @@ def test_bivme_patient_surfaces_beat(tmp_path: Path) -> None:
              f'rv_endocardium = "{d / "patient1_RV_ENDOCARDIAL_000.obj"}" }}')
     summary = beat(tmp_path, model, "rule", 0.6)
     assert 0.2 < ef(summary, "LV") < 0.95
+    # Unlabelled on input: split into LV, RV and septum, so the RV gets its own fibres.
+    assert 0.2 < ef(summary, "RV") < 0.95
     assert set(summary["chambers"]) == {"LV", "RV"}  # type: ignore[arg-type]
 
 

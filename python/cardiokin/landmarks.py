@@ -26,8 +26,9 @@ def with_landmarks(model: Model) -> tuple[Model, list[str]]:
     need_axis = model.axis is None
     need_apex = "lv_apex" not in model.vertex_groups
     need_ring = "mitral_ring" not in model.vertex_groups
+    excluded = [k for k, v in model.label_names.items() if v == "excluded"]
     need_base = not ({"base"} & (set(model.vertex_groups) | set(model.surfaces))
-                     or "excluded" in model.label_names.values())
+                     or np.isin(model.labels, excluded).any())
     if not (need_axis or need_apex or need_ring or need_base):
         return model, []
     loops = boundary_loops(model.surfaces["lv_endocardium"])
@@ -71,3 +72,42 @@ def _mitral_loop(model: Model, loops: list[np.ndarray]) -> np.ndarray:
         if touching:
             return np.asarray(max(touching, key=len), dtype=np.int64)
     return np.asarray(max(loops, key=len), dtype=np.int64)
+
+
+#: A vertex belongs to the septum where both chambers' Laplace fields exceed this: inside
+#: the septum they add to about 1 (no epicardium nearby), in a free wall one of them is ~0.
+SEPTUM_THRESHOLD = 0.15
+
+
+def with_ventricle_labels(model: Model) -> tuple[Model, list[str]]:
+    """An unlabelled biventricular model (one label, surfaces epicardium, lv_endocardium and
+    rv_endocardium) split into LV, RV and septum; other models are returned as they are.
+
+    Two Laplace fields, φ_LV (1 on the LV endocardium, 0 on the epicardium and RV
+    endocardium) and φ_RV likewise: RV where φ_RV > φ_LV, else LV, and septum where both
+    exceed `SEPTUM_THRESHOLD`. Per-tet labels follow from their vertices' majority."""
+    from cardiokin.fibers.laplace import solve_laplace
+    from cardiokin.labels import HEART_LABEL_NAMES, LV, RV, SEPTUM
+
+    needed = ("epicardium", "lv_endocardium", "rv_endocardium")
+    if len(np.unique(model.labels)) > 1 or not all(s in model.surfaces for s in needed):
+        return model, []
+    verts = {s: np.unique(model.surfaces[s]) for s in needed}
+
+    def field(one: str, zero: str) -> np.ndarray:
+        return solve_laplace(model.points, model.tets,
+                             {one: (verts[one], 1.0), zero: (verts[zero], 0.0),
+                              "epicardium": (verts["epicardium"], 0.0)}, conflicts="mean")
+
+    phi_lv = field("lv_endocardium", "rv_endocardium")
+    phi_rv = field("rv_endocardium", "lv_endocardium")
+    labels = np.where(phi_rv > phi_lv, RV, LV)
+    labels[np.minimum(phi_lv, phi_rv) > SEPTUM_THRESHOLD] = SEPTUM
+    votes = labels[model.tets]
+    cells = np.array([np.bincount(v).argmax() for v in votes])
+    counts = {HEART_LABEL_NAMES[k]: int((labels == k).sum()) for k in (LV, RV, SEPTUM)}
+    return Model(model.points, model.tets, fibers=model.fibers, labels=labels,
+                 label_names=HEART_LABEL_NAMES, masses=model.masses, density=model.density,
+                 surfaces=model.surfaces, vertex_groups=model.vertex_groups,
+                 point_data=model.point_data, axis=model.axis, name=model.name,
+                 cell_labels=cells), [f"ventricles labelled from Laplace fields: {counts}"]

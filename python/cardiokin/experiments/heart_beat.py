@@ -22,7 +22,7 @@ from cardiokin.io.atomic import write_csv, write_json
 from cardiokin.io.cache import cached_model
 from cardiokin.io.series import SeriesWriter
 from cardiokin.labels import HEART_LABEL_NAMES
-from cardiokin.landmarks import with_landmarks
+from cardiokin.landmarks import with_landmarks, with_ventricle_labels
 from cardiokin.measures.chambers import chamber_measures, chamber_summary, model_chambers
 from cardiokin.measures.lv import LVMeasures, summarize
 from cardiokin.model import Model
@@ -49,7 +49,9 @@ def build_model(s: Scenario, cache_dir: Path | None = None) -> tuple[Model, dict
 
     def build() -> Model:
         started = time.perf_counter()
-        model, notes = with_landmarks(_relabelled(_geometry(s), s.model.label))
+        model, label_notes = with_ventricle_labels(_relabelled(_geometry(s), s.model.label))
+        model, notes = with_landmarks(model)
+        notes = label_notes + notes
         info["geometry_s"] = time.perf_counter() - started
         if notes:
             info["landmark_notes"] = notes
