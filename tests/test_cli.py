@@ -341,7 +341,8 @@ def test_bench_heart_setup_rows(tmp_path: Path) -> None:
     code, stdout, _ = run_cli(["bench", "--sizes", "100", "--threads", "1", "--frames", "1",
                                "--no-oracle", "--heart-setup", "A", "--json", str(target)])
     assert code == 0 and "| heart model | vertices | meshing s |" in stdout
-    setup = read_json(target)[-1]
+    assert all(set(r) >= BENCH_KEYS for r in read_json(target))  # solver rows only
+    setup = read_json(tmp_path / "bench_setup.json")[0]
     assert setup["model"] == "A" and setup["vertices"] > 2000
     assert all(setup[k] > 0 for k in ("meshing_s", "fibers_s", "core_setup_s"))
 

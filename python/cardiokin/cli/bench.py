@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+from pathlib import Path
 import sys
 from typing import Any
 
@@ -49,6 +50,10 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(format_setup(setup))
     if args.json:
-        # A list of rows: the solver rows (the oracle is one of them), then the setup rows.
-        write_json(args.json, rows_as_dicts(rows) + rows_as_dicts(setup))
+        # A list of solver rows (the oracle is one of them); the heart setup rows, which have
+        # other columns, go beside it as FILE_setup.json.
+        write_json(args.json, rows_as_dicts(rows))
+        if setup:
+            path = Path(args.json)
+            write_json(path.with_name(f"{path.stem}_setup{path.suffix}"), rows_as_dicts(setup))
     return 0
