@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 import platform
-from pathlib import Path
 import sys
+from pathlib import Path
 from typing import Any
 
 from cardiokin.bench import (
