@@ -116,3 +116,31 @@ def test_an_imported_lv_beats_through_a_scenario(tmp_path: Path) -> None:
     assert main(["run", str(scenario), "--quiet"]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert 0.1 < summary["chambers"]["LV"]["ejection_fraction"] < 0.95
+
+
+def test_demo_command_end_to_end(tmp_path: Path, cache: Path,
+                                 capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--out", str(tmp_path), "--cache", str(cache), "--quiet"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == json.loads((tmp_path / "summary.json").read_text())
+    assert printed["frames"] == 110 and printed["max_contraction"] == 0.5  # T/h, A^mc
+    for chamber in ("LV", "RV", "LA", "RA"):
+        assert set(printed["chambers"][chamber]) >= {"edv_ml", "esv_ml", "ejection_fraction"}
+    assert set(printed["lv"]) >= {"wall_thickening", "long_axis_shortening", "mapse_mm", "gls",
+                                  "gcs", "twist_deg"}
+
+
+def test_lvef_is_stable_across_models_a_b_c(tmp_path: Path, cache: Path) -> None:
+    from cardiokin.experiments.heart_beat import build_timing, run_beat_measures
+
+    efs = {}
+    for resolution in ("A", "B", "C"):
+        s = parse_scenario({"model": {"builtin": "four-chamber", "resolution": resolution},
+                            "solver": {"cycles": 0.6}, "output": {"dir": str(tmp_path)}})
+        model, _ = build_model(s, cache)
+        _, kwargs, _ = build_timing(model, s)
+        efs[resolution] = run_beat_measures(model, s, kwargs)["LV"]["ejection_fraction"]
+    # The paper saw no significant difference between its models A, B, C with anisotropic
+    # weights; ours differ by 5.7 points at A^mc = 0.5 (the EF sweep). 10 points bounds that
+    # spread with margin while still catching a resolution-dependent failure.
+    assert max(efs.values()) - min(efs.values()) < 0.10, efs
