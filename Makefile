@@ -41,7 +41,7 @@ test-rust:
 	cargo build -p cardiokin-core --release --target wasm32-unknown-unknown --no-default-features
 
 lint: $(STAMP)
-	$(BIN)/ruff check python tests
+	$(BIN)/ruff check python tests examples
 	$(BIN)/mypy python/cardiokin
 
 test-python: build
