@@ -246,7 +246,9 @@ def _beat(sim: Simulation, model: Model, s: Scenario, activation: np.ndarray, ou
                                contraction=sim_.contraction_at(sim_.time), activation=activation)
 
     try:
-        rec = sim.run(s.solver.cycles, keep_positions=True, progress=report, on_frame=on_frame)
+        # Positions are kept only for the end-diastole and end-systole pictures.
+        rec = sim.run(s.solver.cycles, keep_positions=s.output.figures, progress=report,
+                      on_frame=on_frame)
     finally:
         if writer is not None:
             writer.close()
