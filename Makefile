@@ -9,15 +9,21 @@ CORE   := python/cardiokin/_core.abi3.so
 RUST_SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml
 PYTHON ?= python3
 
-.PHONY: all venv build demo test test-rust test-python lint bench clean
+# The browser viewer: the core as wasm, the TypeScript app built by Vite into the package.
+WASM       := web/public/cardiokin.wasm
+NPM_STAMP  := web/node_modules/.install-stamp
+WEB_APP    := python/cardiokin/viewer/app/index.html
+WEB_SOURCES := $(shell find web/src web/index.html web/vite.config.ts -type f 2>/dev/null)
+
+.PHONY: all venv build core web-app demo view test test-rust test-python test-web lint bench clean
 
 all: build
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet "maturin>=1.5,<2" numpy scipy meshio matplotlib tqdm \
-		gmsh cardiac-geometries-core pytest hypothesis ruff mypy
+	$(PY) -m pip install --quiet "maturin>=1.5,<2,!=1.12.0" numpy scipy meshio matplotlib tqdm \
+		gmsh cardiac-geometries-core scikit-fem pyamg pytest hypothesis ruff mypy
 	touch $(STAMP)
 
 venv: $(STAMP)
@@ -27,28 +33,56 @@ $(CORE): $(STAMP) $(RUST_SOURCES)
 	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(BIN)):$$PATH $(BIN)/maturin develop --release --quiet
 	touch $(CORE)
 
-build: $(CORE)
+core: $(CORE)
 
-demo: build
+$(WASM): $(RUST_SOURCES)
+	cargo build -p cardiokin-wasm --release --target wasm32-unknown-unknown
+	mkdir -p web/public
+	cp target/wasm32-unknown-unknown/release/cardiokin_wasm.wasm $(WASM)
+
+$(NPM_STAMP): web/package.json web/package-lock.json
+	cd web && npm ci --no-audit --no-fund
+	touch $(NPM_STAMP)
+
+$(WEB_APP): $(WASM) $(NPM_STAMP) $(WEB_SOURCES)
+	cd web && npm run build
+
+web-app: $(WEB_APP)
+
+build: $(CORE) $(WEB_APP)
+
+demo: $(CORE)
 	$(BIN)/cardiokin demo --out out/demo
 
-test: build test-rust lint test-python
+view: build
+	$(BIN)/cardiokin view
+
+test: build test-rust lint test-web test-python
 
 test-rust:
 	cargo fmt --all -- --check
 	cargo clippy --workspace --all-targets --release -- -D warnings
-	cargo test -p cardiokin-core --release
+	cargo test -p cardiokin-core -p cardiokin-wasm --release
 	cargo build -p cardiokin-core --release --target wasm32-unknown-unknown --no-default-features
+	cargo clippy -p cardiokin-wasm --release --target wasm32-unknown-unknown -- -D warnings
 
 lint: $(STAMP)
 	$(BIN)/ruff check python tests examples
 	$(BIN)/mypy python/cardiokin
+
+# Unit tests, lint and types of the TypeScript, then the end-to-end tests in headless Chromium.
+test-web: $(WEB_APP)
+	cd web && npm run lint && npm run typecheck && npm run test:unit
+	web/scripts/ensure-chromium
+	cd web && npm run test:e2e
 
 test-python: build
 	$(PY) -m pytest tests
 
 bench: build
 	$(BIN)/cardiokin bench --json out/bench.json
+	web/scripts/ensure-chromium
+	cd web && npm run bench
 
 clean:
-	rm -rf $(VENV) target out $(CORE)
+	rm -rf $(VENV) target out $(CORE) web/node_modules web/dist $(WASM) python/cardiokin/viewer/app

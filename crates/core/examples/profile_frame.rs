@@ -61,15 +61,22 @@ fn main() {
         ..Default::default()
     };
     let frames: usize = std::env::args().nth(3).and_then(|s| s.parse().ok()).unwrap_or(30);
-    let t0 = std::time::Instant::now();
-    for _ in 0..frames {
-        s.step(&c, &params).unwrap();
-    }
-    let ms = t0.elapsed().as_secs_f64() * 1e3 / frames as f64;
+    // Median and minimum over frames: on a shared machine the mean carries other processes'
+    // load, and the minimum is the closest to the undisturbed cost.
+    let mut times: Vec<f64> = (0..frames)
+        .map(|_| {
+            let t0 = std::time::Instant::now();
+            s.step(&c, &params).unwrap();
+            t0.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let (ms, best) = (times[frames / 2], times[0]);
     let pairs = s.regions().members.len();
     println!(
-        "vertices {n} pairs/vertex {:.1} setup {setup:.3} s  {ms:.2} ms/frame  {:.2} ns/pair/iter",
+        "vertices {n} pairs/vertex {:.1} setup {setup:.3} s  median {ms:.2} min {best:.2} ms/frame  {:.2} ns/pair/iter  {} B/vertex",
         pairs as f64 / n as f64,
-        ms * 1e6 / (pairs * 10) as f64
+        ms * 1e6 / (pairs * 10) as f64,
+        s.memory_bytes() / n
     );
 }

@@ -1,4 +1,5 @@
-//! Cost of one rotation extraction: scalar cold, scalar warm-started, four lanes warm.
+//! Cost of one rotation extraction: scalar cold, scalar warm-started, all lanes warm.
+use cardiokin_core::lanes::LANES;
 use cardiokin_core::rotation::{nearest_rotation_warm, nearest_rotations};
 
 fn main() {
@@ -17,19 +18,19 @@ fn main() {
         let ns = t.elapsed().as_secs_f64() * 1e9 / n as f64;
         println!("scalar, warm {warm}: {ns:.1} ns per rotation ({acc})");
     }
-    let (mut guess, mut acc) = ([f64::NAN; 4], 0.0);
+    let (mut guess, mut acc) = ([f64::NAN; LANES], 0.0);
     let t = std::time::Instant::now();
-    for k in 0..n / 4 {
-        let mut b = [a; 4];
+    for k in 0..n / LANES {
+        let mut b = [a; LANES];
         for (l, m) in b.iter_mut().enumerate() {
-            m[0][1] += ((4 * k + l) % 7) as f64 * 1e-6;
+            m[0][1] += ((LANES * k + l) % 7) as f64 * 1e-6;
         }
         let (r, l) = nearest_rotations(&b, guess);
         guess = l;
         acc += r[0][0][0];
     }
     println!(
-        "4 lanes, warm: {:.1} ns per rotation ({acc})",
+        "{LANES} lanes, warm: {:.1} ns per rotation ({acc})",
         t.elapsed().as_secs_f64() * 1e9 / n as f64
     );
 }

@@ -22,7 +22,9 @@ impl Real for f64 {
     }
 }
 
+// Aligned to a 128-bit vector, so that packed instructions may take lanes straight from memory.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(align(16))]
 pub struct F64x4(pub [f64; LANES]);
 
 impl Real for F64x4 {

@@ -205,22 +205,27 @@ fn jacobi_top_eigenvector(n: &Mat4) -> [f64; 4] {
 
 /// Rotation matrix of a unit quaternion (w, x, y, z).
 pub fn quaternion_to_matrix(q: [f64; 4]) -> Mat3 {
-    let [w, x, y, z] = q;
+    rotation_of_quaternion(q)
+}
+
+#[inline(always)]
+fn rotation_of_quaternion<T: Real>([w, x, y, z]: [T; 4]) -> [[T; 3]; 3] {
+    let (one, two) = (T::splat(1.0), T::splat(2.0));
     [
         [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - w * z),
-            2.0 * (x * z + w * y),
+            one - two * (y * y + z * z),
+            two * (x * y - w * z),
+            two * (x * z + w * y),
         ],
         [
-            2.0 * (x * y + w * z),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - w * x),
+            two * (x * y + w * z),
+            one - two * (x * x + z * z),
+            two * (y * z - w * x),
         ],
         [
-            2.0 * (x * z - w * y),
-            2.0 * (y * z + w * x),
-            1.0 - 2.0 * (x * x + y * y),
+            two * (x * z - w * y),
+            two * (y * z + w * x),
+            one - two * (x * x + y * y),
         ],
     ]
 }
@@ -291,42 +296,108 @@ pub fn nearest_rotation_warm(a: &Mat3, guess: f64) -> (Mat3, f64) {
 
 /// `nearest_rotation_warm` for four matrices at once, lane by lane bit-identical to it.
 pub fn nearest_rotations(a: &[Mat3; LANES], guess: [f64; LANES]) -> ([Mat3; LANES], [f64; LANES]) {
-    let inv: [Option<f64>; LANES] = std::array::from_fn(|l| normaliser(&a[l]));
-    let an: [[F64x4; 3]; 3] = std::array::from_fn(|i| {
-        std::array::from_fn(|j| F64x4(std::array::from_fn(|l| a[l][i][j] * inv[l].unwrap_or(0.0))))
-    });
+    let lanes: [[F64x4; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| F64x4(std::array::from_fn(|l| a[l][i][j]))));
+    let (r, eigenvalues) = nearest_rotations_lanes(&lanes, guess);
+    (std::array::from_fn(|l| lane(&r, l)), eigenvalues)
+}
+
+/// 1/‖A‖_F per lane; the squares are summed in the scalar path's order, so a lane agrees
+/// bit for bit with `normaliser` whenever it takes this fast range.
+#[inline(always)]
+fn normalisers(a: &[[F64x4; 3]; 3]) -> [Option<f64>; LANES] {
+    let mut norm2 = F64x4::splat(0.0);
+    for row in a {
+        for &x in row {
+            norm2 = norm2 + x * x;
+        }
+    }
+    std::array::from_fn(|l| {
+        let n2 = norm2.0[l];
+        if n2 > 1e-280 && n2 < 1e280 {
+            Some(1.0 / n2.sqrt())
+        } else {
+            normaliser(&lane(a, l))
+        }
+    })
+}
+
+/// `newton_step` on four lanes, the same operations and tests written without branches
+/// (selects and non-short-circuit `|`), so that the compiler keeps them packed.
+#[inline(always)]
+fn newton_steps((e2, e3, e4): (F64x4, F64x4, F64x4), lambda: F64x4) -> (F64x4, F64x4, [bool; LANES]) {
+    let p = ((lambda * lambda + e2) * lambda - e3) * lambda + e4;
+    let dp = (F64x4::splat(4.0) * lambda * lambda + F64x4::splat(2.0) * e2) * lambda - e3;
+    let step = p / dp;
+    let next = lambda - step;
+    let ddp = F64x4::splat(12.0) * lambda * lambda + F64x4::splat(2.0) * e2;
+    let mut out = next;
+    let mut done = [false; LANES];
+    for l in 0..LANES {
+        let (dp, step, next) = (dp.0[l], step.0[l], next.0[l]);
+        // The select below is `next.abs().max(1e-3)`.
+        let bad = dp.is_nan() | (dp <= 0.0);
+        let magnitude = if next.abs() > 1e-3 { next.abs() } else { 1e-3 };
+        let tolerance = 1e-16 * magnitude;
+        let converged = (step <= 1e-15 * magnitude) | (step * step * ddp.0[l] <= 2.0 * dp * tolerance);
+        out.0[l] = if bad { lambda.0[l] } else { next };
+        done[l] = bad | converged;
+    }
+    (out, dp, done)
+}
+
+/// As `nearest_rotations`, for matrices already in lanes (entry [i][j] holds A_ij of the four
+/// matrices), which is how the moment gather produces them; the rotations come back in lanes.
+#[inline]
+pub fn nearest_rotations_lanes(a: &[[F64x4; 3]; 3], guess: [f64; LANES]) -> ([[F64x4; 3]; 3], [f64; LANES]) {
+    let inv = normalisers(a);
+    let scale = F64x4(inv.map(|x| x.unwrap_or(0.0)));
+    let an: [[F64x4; 3]; 3] = a.map(|row| row.map(|x| x * scale));
     let n = horn_matrix(&an);
-    let (e2, e3, e4) = characteristic(&an, &n);
-    let coefficients = |l: usize| (e2.0[l], e3.0[l], e4.0[l]);
-    let mut lambda: [f64; LANES] = std::array::from_fn(|l| newton_start(coefficients(l), guess[l]));
-    let mut gaps = [0.0; LANES];
+    let coefficients = characteristic(&an, &n);
+    let (e2, e3, e4) = coefficients;
+    let mut lambda = F64x4(std::array::from_fn(|l| {
+        newton_start((e2.0[l], e3.0[l], e4.0[l]), guess[l])
+    }));
+    let mut gaps = F64x4::splat(0.0);
     let mut active = [true; LANES];
-    // Interleaving the four Newton chains hides their division latency.
+    // All four chains step together (packed, their divisions overlapped); a finished lane
+    // keeps its values, so each lane follows exactly the scalar sequence.
     for _ in 0..MAX_NEWTON_STEPS {
+        let (next, slope, done) = newton_steps(coefficients, lambda);
         for l in 0..LANES {
-            if active[l] {
-                let (next, slope, done) = newton_step(coefficients(l), lambda[l]);
-                (lambda[l], gaps[l], active[l]) = (next, slope, !done);
-            }
+            let a = active[l];
+            lambda.0[l] = if a { next.0[l] } else { lambda.0[l] };
+            gaps.0[l] = if a { slope.0[l] } else { gaps.0[l] };
+            active[l] = a & !done[l];
         }
         if !active.iter().any(|&a| a) {
             break;
         }
     }
-    let p = shifted(&n, F64x4(lambda));
-    let columns: [[F64x4; 4]; 4] = std::array::from_fn(|c| adjugate_column(&p, c));
-    let rotations = std::array::from_fn(|l| {
+    let p = shifted(&n, lambda);
+    // Column 0 nearly always qualifies; the other columns only where it does not.
+    let first = adjugate_column(&p, 0);
+    let q: [[f64; 4]; LANES] = std::array::from_fn(|l| {
         if inv[l].is_none() {
-            return IDENTITY;
+            return [1.0, 0.0, 0.0, 0.0];
         }
-        let q = if gaps_too_small(gaps[l]) {
+        let g = gaps.0[l];
+        let q = if gaps_too_small(g) {
             None
         } else {
-            pick_adjugate_column(gaps[l], |c| columns[c].map(|x| x.0[l]))
+            pick_adjugate_column(g, |c| {
+                if c == 0 {
+                    first.map(|x| x.0[l])
+                } else {
+                    adjugate_column(&lane(&p, l), c)
+                }
+            })
         };
-        quaternion_to_matrix(q.unwrap_or_else(|| jacobi_top_eigenvector(&lane(&n, l))))
+        q.unwrap_or_else(|| jacobi_top_eigenvector(&lane(&n, l)))
     });
-    let eigenvalues = std::array::from_fn(|l| if inv[l].is_some() { lambda[l] } else { f64::NAN });
+    let rotations = rotation_of_quaternion(std::array::from_fn(|k| F64x4(q.map(|q| q[k]))));
+    let eigenvalues = std::array::from_fn(|l| if inv[l].is_some() { lambda.0[l] } else { f64::NAN });
     (rotations, eigenvalues)
 }
 

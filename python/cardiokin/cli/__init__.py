@@ -7,11 +7,23 @@ import sys
 from collections.abc import Sequence
 
 from cardiokin import __version__
-from cardiokin.cli import bench, demo, ef_sweep, fibers, info, lv_cylinder, run, sheet
+from cardiokin.cli import (
+    bench,
+    demo,
+    ef_sweep,
+    export_web,
+    fibers,
+    info,
+    lv_cylinder,
+    run,
+    sheet,
+    view,
+)
 from cardiokin.errors import CardiokinError
 
 COMMANDS = {"demo": demo, "run": run, "lv-cylinder": lv_cylinder, "sheet": sheet,
-            "ef-sweep": ef_sweep, "info": info, "fibers": fibers, "bench": bench}
+            "ef-sweep": ef_sweep, "info": info, "fibers": fibers, "bench": bench,
+            "view": view, "export-web": export_web}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,15 +1,24 @@
 //! The simulation state and one frame of the kinematic method (paper eq. 1–8 and the volume
 //! correction); the contract is docs/algorithm.md.
 
-use crate::contraction::{contraction_tensor, fiber_scaling};
+#[cfg(test)]
+use crate::contraction::contraction_tensor;
+use crate::contraction::fiber_scaling;
 use crate::error::{input, CoreError};
-use crate::lanes::LANES;
-use crate::linalg::{add, is_finite3, mat_mul, mat_vec, norm, scale, sub, tet_volume, Mat3, Vec3};
+use crate::lanes::{lane, F64x4, Real, LANES};
+use crate::linalg::{add, is_finite3, norm, scale, tet_volume, Mat3, Vec3};
+#[cfg(test)]
+use crate::linalg::{mat_mul, mat_vec, sub};
 use crate::parallel::Pool;
 use crate::regions::Regions;
-use crate::rotation::{nearest_rotation_warm, nearest_rotations};
+#[cfg(test)]
+use crate::rotation::nearest_rotation_warm;
+use crate::rotation::nearest_rotations_lanes;
 use crate::volume::{correction_step, tissue_volume, Boundary};
 use crate::weights::{region_weights, WeightModel};
+
+mod groups;
+use groups::RegionGroups;
 
 /// Default velocity damping ζ: 1 removes the carried-over velocity each frame, so the shape
 /// follows the contraction curve without ringing (see docs/decisions.md).
@@ -86,25 +95,43 @@ struct Setup {
     blend: Vec<f64>,
     /// c0_r = Σ w x0 / Σ w.
     rest_centre: Vec<Vec3>,
+    /// The regions and weights again, lane-major for the moment gather.
+    groups: RegionGroups,
     boundary: Boundary,
     rest_volume: f64,
 }
 
 /// The result of one region's shape matching as an affine map of the rest positions:
-/// g_i^r = R T (x0_i − c0_r) + c_r = `linear` x0_i + `offset` (eq. 6).
+/// g_i^r = R T (x0_i − c0_r) + c_r = L x0_i + o (eq. 6), flat so that the blend accumulates it
+/// with packed arithmetic.
 #[derive(Clone, Copy)]
 struct RegionFit {
-    linear: Mat3,
-    offset: Vec3,
+    /// L row-major (entries 0..9), then o (9..12).
+    map: [f64; 12],
     /// Top eigenvalue of the normalised Horn matrix, the warm start of the next fit.
     eigenvalue: f64,
+}
+
+impl RegionFit {
+    fn new(linear: &Mat3, offset: Vec3, eigenvalue: f64) -> Self {
+        let mut map = [0.0; 12];
+        for a in 0..3 {
+            map[3 * a..3 * a + 3].copy_from_slice(&linear[a]);
+        }
+        map[9..].copy_from_slice(&offset);
+        RegionFit { map, eigenvalue }
+    }
+
+    #[cfg(test)]
+    fn linear(&self) -> Mat3 {
+        std::array::from_fn(|a| std::array::from_fn(|b| self.map[3 * a + b]))
+    }
 }
 
 impl Default for RegionFit {
     fn default() -> Self {
         RegionFit {
-            linear: [[0.0; 3]; 3],
-            offset: [0.0; 3],
+            map: [0.0; 12],
             eigenvalue: f64::NAN,
         }
     }
@@ -117,7 +144,8 @@ pub struct Solver {
     velocities: Vec<Vec3>,
     forces: Vec<Vec3>,
     fixed: Vec<FixedAxes>,
-    tensors: Vec<Mat3>,
+    /// (k, t) of T_r = k d dᵀ + t I for the current frame.
+    scalings: Vec<[f64; 2]>,
     fits: Vec<RegionFit>,
     goal: Vec<Vec3>,
     shape: Vec<Vec3>,
@@ -142,6 +170,7 @@ impl Solver {
         let weights = region_weights(&regions, rest, &fibers, masses, model);
         let (inv_weight_sum, rest_centre) = rest_centres(&regions, &weights, rest);
         let blend = blend_weights(&regions, &weights);
+        let groups = RegionGroups::new(&regions, &weights);
         let boundary = Boundary::from_tets(n, tets);
         let rest_volume = tissue_volume(rest, tets);
         let pool = Pool::new(threads).map_err(CoreError::Input)?;
@@ -154,6 +183,7 @@ impl Solver {
             inv_weight_sum,
             blend,
             rest_centre,
+            groups,
             boundary,
             rest_volume,
         };
@@ -164,7 +194,7 @@ impl Solver {
             velocities: vec![[0.0; 3]; n],
             forces: vec![[0.0; 3]; n],
             fixed: vec![0; n],
-            tensors: vec![[[0.0; 3]; 3]; n],
+            scalings: vec![[0.0, 1.0]; n],
             fits: vec![RegionFit::default(); n],
             goal: vec![[0.0; 3]; n],
             shape: vec![[0.0; 3]; n],
@@ -204,20 +234,19 @@ impl Solver {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         let s = &self.setup;
-        let v3 = size_of::<Vec3>();
-        let per_vertex = v3 * 9
-            + size_of::<f64>()
+        let n = self.n_vertices();
+        // rest, fibers, rest centres; positions, velocities, forces, goal, shape.
+        let vectors = 8 * size_of::<Vec3>();
+        let per_vertex = vectors
+            + size_of::<f64>() * 2 // masses, inverse weight sums
             + size_of::<FixedAxes>()
-            + size_of::<Mat3>()
-            + size_of::<RegionFit>()
-            + size_of::<f64>();
+            + size_of::<[f64; 2]>() // tensor scalings
+            + size_of::<RegionFit>();
+        // members, weights, blend weights.
         let pairs = s.regions.members.len() * (size_of::<u32>() + 2 * size_of::<f64>());
-        let boundary = s.boundary.faces.len() * (size_of::<[u32; 3]>() + 3 * (size_of::<(u32, u8)>()));
-        self.n_vertices() * per_vertex
-            + pairs
-            + (s.regions.offsets.len()) * size_of::<usize>() * 2
-            + boundary
-            + self.tets.len() * 16
+        let offsets = (s.regions.offsets.len() + n + 1) * size_of::<usize>(); // regions, boundary
+        let boundary = s.boundary.faces.len() * (size_of::<[u32; 3]>() + 3 * size_of::<(u32, u8)>());
+        n * per_vertex + pairs + offsets + boundary + s.groups.memory_bytes() + self.tets.len() * size_of::<[u32; 4]>()
     }
 
     pub fn set_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), CoreError> {
@@ -259,7 +288,7 @@ impl Solver {
                 contraction[r]
             ));
         }
-        self.update_tensors(contraction, params.max_contraction);
+        self.update_scalings(contraction, params.max_contraction);
         self.shape.copy_from_slice(&self.positions);
         for _ in 0..params.stiffness_iterations {
             self.match_regions();
@@ -273,53 +302,68 @@ impl Solver {
         self.integrate(params)
     }
 
-    fn update_tensors(&mut self, contraction: &[f64], max_contraction: f64) {
-        let fibers = &self.setup.fibers;
-        self.pool.for_chunks(&mut self.tensors, |first, out| {
-            for (k, t) in out.iter_mut().enumerate() {
-                let r = first + k;
-                *t = contraction_tensor(fibers[r], fiber_scaling(contraction[r], max_contraction));
-            }
-        });
+    /// T_r = k d dᵀ + t I (eq. 2) as (k, t) per region; the nine entries are rebuilt inside
+    /// the region loop, which is cheaper than keeping them in memory.
+    fn update_scalings(&mut self, contraction: &[f64], max_contraction: f64) {
+        for (kt, &c) in self.scalings.iter_mut().zip(contraction) {
+            let s = fiber_scaling(c, max_contraction);
+            // As contraction_tensor computes them.
+            let transverse = 1.0 / s.sqrt();
+            *kt = [s - transverse, transverse];
+        }
     }
 
-    /// Eq. 3–6 for every region, from the current `shape`, four regions per rotation call.
+    /// Eq. 3–6 for every region, from the current `shape`, four regions (one group) at a time.
     fn match_regions(&mut self) {
-        let (s, shape, tensors) = (&self.setup, &self.shape, &self.tensors);
+        let (s, shape, scalings) = (&self.setup, &self.shape, &self.scalings);
+        // CHUNK is a multiple of LANES, so every chunk starts at a group boundary.
         self.pool.for_chunks(&mut self.fits, |first, out| {
             for (k, group) in out.chunks_mut(LANES).enumerate() {
-                let r0 = first + k * LANES;
-                if group.len() < LANES {
-                    for (l, fit) in group.iter_mut().enumerate() {
-                        *fit = match_region(s, shape, &tensors[r0 + l], r0 + l, fit.eigenvalue);
-                    }
-                    continue;
-                }
-                let moments: [(Mat3, Vec3); LANES] =
-                    std::array::from_fn(|l| region_moment(s, shape, &tensors[r0 + l], r0 + l));
-                let guesses = std::array::from_fn(|l| group[l].eigenvalue);
-                let (rotations, eigenvalues) = nearest_rotations(&moments.map(|m| m.0), guesses);
+                let g = first / LANES + k;
+                let rs: [usize; LANES] = std::array::from_fn(|l| s.groups.region(g, l));
+                let anchor = rs.map(|r| shape[r]);
+                let c0 = rs.map(|r| s.rest_centre[r]);
+                let sums = s.groups.moments(g, shape, &s.rest, &anchor, &c0);
+                let t = tensor_lanes(rs.map(|r| s.fibers[r]), rs.map(|r| scalings[r]));
+                let moment = lanes_mat_mul(&sums.m, &t);
+                let guesses = std::array::from_fn(|l| group.get(l).map_or(f64::NAN, |f| f.eigenvalue));
+                let (rotations, eigenvalues) = nearest_rotations_lanes(&moment, guesses);
+                // g_i^r = L x0_i + o with L = R T, o = c − L c0 (eq. 6), in `region_fit`'s order.
+                let linear = lanes_mat_mul(&rotations, &t);
+                let centre: [F64x4; 3] = std::array::from_fn(|a| {
+                    F64x4(std::array::from_fn(|l| anchor[l][a])) + sums.sum[a] * F64x4(rs.map(|r| s.inv_weight_sum[r]))
+                });
+                let c0: [F64x4; 3] = std::array::from_fn(|b| F64x4(c0.map(|c| c[b])));
+                let offset: [F64x4; 3] = std::array::from_fn(|a| {
+                    centre[a] - (linear[a][0] * c0[0] + linear[a][1] * c0[1] + linear[a][2] * c0[2])
+                });
                 for (l, fit) in group.iter_mut().enumerate() {
-                    *fit = region_fit(s, &tensors[r0 + l], r0 + l, &rotations[l], moments[l].1, eigenvalues[l]);
+                    *fit = RegionFit::new(&lane(&linear, l), offset.map(|x| x.0[l]), eigenvalues[l]);
                 }
             }
         });
     }
 
-    /// Eq. 7: every vertex gathers the goals of the regions containing it.
+    /// Eq. 7: every vertex gathers the goals of the regions containing it. Σ_r b_r (L_r x0 + o_r)
+    /// is taken as (Σ_r b_r L_r) x0 + Σ_r b_r o_r: twelve packed multiply-adds per region
+    /// instead of a matrix-vector product each.
     fn blend_goals(&mut self) {
         let (s, fits) = (&self.setup, &self.fits);
         self.pool.for_chunks(&mut self.goal, |first, out| {
             for (k, g) in out.iter_mut().enumerate() {
                 let i = first + k;
-                let x0 = s.rest[i];
-                let mut acc = [0.0; 3];
-                for slot in s.regions.range(i) {
-                    let fit = &fits[s.regions.members[slot] as usize];
-                    let goal = add(mat_vec(&fit.linear, x0), fit.offset);
-                    acc = add(acc, scale(goal, s.blend[slot]));
+                let range = s.regions.range(i);
+                let mut acc = [0.0; 12];
+                for (&r, &b) in s.regions.members[range.clone()].iter().zip(&s.blend[range]) {
+                    let map = &fits[r as usize].map;
+                    for (x, m) in acc.iter_mut().zip(map) {
+                        *x += b * m;
+                    }
                 }
-                *g = acc;
+                let x0 = s.rest[i];
+                *g = std::array::from_fn(|a| {
+                    acc[3 * a] * x0[0] + acc[3 * a + 1] * x0[1] + acc[3 * a + 2] * x0[2] + acc[9 + a]
+                });
             }
         });
     }
@@ -347,35 +391,39 @@ impl Solver {
 
     /// Eq. 8 with damping, gravity and fixed axes; commits only a finite result.
     fn integrate(&mut self, p: &StepParams) -> Result<(), CoreError> {
-        let n = self.n_vertices();
         let keep = 1.0 - p.damping;
-        let mut new_x = vec![[0.0; 3]; n];
-        let mut new_v = vec![[0.0; 3]; n];
-        for i in 0..n {
+        // The new state goes into the scratch buffers (`shape` holds g, read before it is
+        // overwritten; `goal` is free) and is swapped in only once every vertex is finite.
+        for i in 0..self.n_vertices() {
             let (x, v, g) = (self.positions[i], self.velocities[i], self.shape[i]);
             let accel = add(scale(self.forces[i], 1.0 / self.setup.masses[i]), p.gravity);
+            let (mut new_x, mut new_v) = ([0.0; 3], [0.0; 3]);
             for a in 0..3 {
                 if self.fixed[i] & (1 << a) != 0 {
-                    new_x[i][a] = x[a];
-                    new_v[i][a] = 0.0;
+                    new_x[a] = x[a];
+                    new_v[a] = 0.0;
                 } else {
-                    new_v[i][a] = keep * v[a] + (g[a] - x[a]) / p.dt + p.dt * accel[a];
-                    new_x[i][a] = x[a] + p.dt * new_v[i][a];
+                    new_v[a] = keep * v[a] + (g[a] - x[a]) / p.dt + p.dt * accel[a];
+                    new_x[a] = x[a] + p.dt * new_v[a];
                 }
             }
-            if !(is_finite3(new_x[i]) && is_finite3(new_v[i])) {
+            if !(is_finite3(new_x) && is_finite3(new_v)) {
                 return Err(CoreError::NonFinite(format!(
                     "vertex {i} would leave the finite range (forces too large?)"
                 )));
             }
+            self.shape[i] = new_x;
+            self.goal[i] = new_v;
         }
-        self.positions = new_x;
-        self.velocities = new_v;
+        std::mem::swap(&mut self.positions, &mut self.shape);
+        std::mem::swap(&mut self.velocities, &mut self.goal);
         Ok(())
     }
 }
 
-/// Shape matching of region r (eq. 3–6): centre c_r, moment A = Σ w (y_i − c)(T q_i)ᵀ, R(A).
+/// Shape matching of region r (eq. 3–6): centre c_r, moment A = Σ w (y_i − c)(T q_i)ᵀ, R(A);
+/// one region at a time, the reference the lane path is tested against.
+#[cfg(test)]
 fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize, eigenvalue_guess: f64) -> RegionFit {
     let (moment, centre) = region_moment(s, y, tensor, r);
     let (rotation, eigenvalue) = nearest_rotation_warm(&moment, eigenvalue_guess);
@@ -383,7 +431,7 @@ fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize, eigenvalue_guess
 }
 
 /// The moment matrix A_r = Σ w (y_i − c)(T q_i)ᵀ of eq. 5 and the current centre c_r (eq. 4).
-#[inline]
+#[cfg(test)]
 fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3) {
     let anchor = y[r];
     let c0 = s.rest_centre[r];
@@ -408,14 +456,35 @@ fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3)
 }
 
 /// g_i^r = R T (x0_i − c0_r) + c_r as an affine map of x0_i (eq. 6).
-#[inline]
+#[cfg(test)]
 fn region_fit(s: &Setup, tensor: &Mat3, r: usize, rotation: &Mat3, centre: Vec3, eigenvalue: f64) -> RegionFit {
     let linear = mat_mul(rotation, tensor);
-    RegionFit {
-        linear,
-        offset: sub(centre, mat_vec(&linear, s.rest_centre[r])),
-        eigenvalue,
+    RegionFit::new(&linear, sub(centre, mat_vec(&linear, s.rest_centre[r])), eigenvalue)
+}
+
+/// `contraction_tensor` of four regions in lanes from their (k, t), with the same operations
+/// in the same order.
+#[inline(always)]
+fn tensor_lanes(fibers: [Vec3; LANES], scalings: [[f64; 2]; LANES]) -> [[F64x4; 3]; 3] {
+    let k = F64x4(scalings.map(|kt| kt[0]));
+    let transverse = F64x4(scalings.map(|kt| kt[1]));
+    let d: [F64x4; 3] = std::array::from_fn(|i| F64x4(fibers.map(|f| f[i])));
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| k * d[i] * d[j] + if i == j { transverse } else { F64x4::splat(0.0) })
+    })
+}
+
+/// C = A B for matrices in lanes, each entry summed in `mat_mul`'s order.
+#[inline(always)]
+fn lanes_mat_mul<T: Real>(a: &[[T; 3]; 3], b: &[[T; 3]; 3]) -> [[T; 3]; 3] {
+    // Loops rather than nested `from_fn`, which the compiler left as out-of-line calls here.
+    let mut c = [[T::splat(0.0); 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            c[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
+        }
     }
+    c
 }
 
 fn rest_centres(regions: &Regions, weights: &[f64], rest: &[Vec3]) -> (Vec<f64>, Vec<Vec3>) {

@@ -246,7 +246,46 @@ fn rotations_of_a_contracting_solve_are_proper() {
     let fit = match_region(&s.setup, &s.positions, &t, 10, f64::NAN);
     // linear = R T, so R = (R T) T⁻¹ must be a rotation.
     let inv_t = contraction_tensor([0.0, 0.6, 0.8], 1.0 / 0.6);
-    let r = mat_mul(&fit.linear, &inv_t);
+    let r = mat_mul(&fit.linear(), &inv_t);
     let rtr = mat_mul(&transpose(&r), &r);
     assert!((det(&r) - 1.0).abs() < 1e-12 && (rtr[0][0] - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn lane_groups_match_the_one_region_reference_bit_for_bit() {
+    // 4×2×1 cubes: 30 vertices, so the last group of four is padded; a twisted, contracting
+    // state so that every region has a non-trivial rotation.
+    let (p, tets) = block(4, 2, 1);
+    assert_ne!(p.len() % LANES, 0);
+    let n = p.len();
+    let fibers: Vec<Vec3> = (0..n).map(|i| [1.0, (i as f64 * 0.37).sin(), 0.3]).collect();
+    let mut s = Solver::new(&p, &tets, &fibers, &vec![1e-3; n], WeightModel::Anisotropic, 1).unwrap();
+    let twisted: Vec<Vec3> = p
+        .iter()
+        .map(|&x| {
+            let (sin, cos) = (0.2 * x[2]).sin_cos();
+            [cos * x[0] - sin * x[1], sin * x[0] + cos * x[1], 1.1 * x[2]]
+        })
+        .collect();
+    s.shape.copy_from_slice(&twisted);
+    let c: Vec<f64> = (0..n).map(|i| (i % 5) as f64 / 4.0).collect();
+    s.update_scalings(&c, 0.4);
+    s.match_regions();
+    for r in 0..n {
+        let t = contraction_tensor(s.setup.fibers[r], fiber_scaling(c[r], 0.4));
+        let reference = match_region(&s.setup, &twisted, &t, r, f64::NAN);
+        assert_eq!(s.fits[r].map, reference.map, "region {r}");
+    }
+}
+
+#[test]
+fn memory_stays_under_a_kilobyte_per_vertex() {
+    let s = solver(WeightModel::Anisotropic, 1);
+    // The budget of the kernel layout (docs/performance.md); a block mesh has ~14 members per
+    // region, like the heart meshes.
+    assert!(
+        s.memory_bytes() < 1024 * s.n_vertices(),
+        "{} B",
+        s.memory_bytes() / s.n_vertices()
+    );
 }

@@ -1,0 +1,135 @@
+//! The regions in pairs of consecutive regions for the moment gather (eq. 4–5): each pair's
+//! member lists are padded to the larger region and stored lane-major, so one pass over a
+//! pair's slots accumulates two regions at once in 128-bit vectors (SSE2, wasm simd128), and
+//! two pairs fill the four rotation lanes without transposes. Two lanes, not four: the twelve
+//! moment accumulators of four lanes overflow the sixteen 128-bit registers and spill every
+//! slot, which measured slower.
+
+use crate::lanes::{F64x4, LANES};
+use crate::linalg::Vec3;
+use crate::regions::Regions;
+
+/// Regions per pair.
+const PAIR: usize = 2;
+
+pub struct RegionGroups {
+    /// Slots of pair h: `offsets[h]..offsets[h + 1]`.
+    offsets: Vec<u32>,
+    /// Per slot, lane l: a member of region `PAIR h + l`; padding repeats the region's own
+    /// vertex with weight 0, which adds exact zeros.
+    members: Vec<[u32; PAIR]>,
+    weights: Vec<[f64; PAIR]>,
+    n_regions: usize,
+}
+
+/// Σ_i w (y_i − y_r) and Σ_i w (y_i − y_r)(x0_i − c0_r)ᵀ per lane.
+pub struct Moments {
+    pub sum: [F64x4; 3],
+    pub m: [[F64x4; 3]; 3],
+}
+
+impl RegionGroups {
+    /// `weights` are w_i^r in the CSR order of `regions`.
+    pub fn new(regions: &Regions, weights: &[f64]) -> Self {
+        let n = regions.len();
+        // Whole groups of LANES regions, so that group g is pairs LANES/PAIR g, … .
+        let n_pairs = n.div_ceil(LANES) * (LANES / PAIR);
+        let mut offsets = Vec::with_capacity(n_pairs + 1);
+        let mut members = Vec::new();
+        let mut lane_weights = Vec::new();
+        offsets.push(0);
+        for h in 0..n_pairs {
+            // Lanes past the last region repeat it; their results are discarded.
+            let rs: [usize; PAIR] = std::array::from_fn(|l| (h * PAIR + l).min(n - 1));
+            let width = rs.iter().map(|&r| regions.range(r).len()).max().unwrap_or(0);
+            for k in 0..width {
+                let mut slot = [0u32; PAIR];
+                let mut w = [0.0; PAIR];
+                for (l, &r) in rs.iter().enumerate() {
+                    let range = regions.range(r);
+                    if k < range.len() {
+                        slot[l] = regions.members[range.start + k];
+                        w[l] = weights[range.start + k];
+                    } else {
+                        slot[l] = r as u32;
+                    }
+                }
+                members.push(slot);
+                lane_weights.push(w);
+            }
+            offsets.push(members.len() as u32);
+        }
+        RegionGroups {
+            offsets,
+            members,
+            weights: lane_weights,
+            n_regions: n,
+        }
+    }
+
+    /// Region of lane l in group g of `LANES` regions (the last region for lanes past the end).
+    #[inline]
+    pub fn region(&self, g: usize, l: usize) -> usize {
+        (g * LANES + l).min(self.n_regions - 1)
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.offsets.len() * size_of::<u32>()
+            + self.members.len() * (size_of::<[u32; PAIR]>() + size_of::<[f64; PAIR]>())
+    }
+
+    /// The moment sums of group g (four regions) from the shape `y`, relative to each region's
+    /// own vertex (`anchor`) and rest centre `c0`, summed in member order as the scalar
+    /// definition.
+    #[inline]
+    pub fn moments(&self, g: usize, y: &[Vec3], rest: &[Vec3], anchor: &[Vec3; LANES], c0: &[Vec3; LANES]) -> Moments {
+        let mut sum = [F64x4([0.0; LANES]); 3];
+        let mut m = [[F64x4([0.0; LANES]); 3]; 3];
+        for half in 0..LANES / PAIR {
+            let h = g * (LANES / PAIR) + half;
+            let lanes = half * PAIR..(half + 1) * PAIR;
+            let (hs, hm) = self.pair_moments(h, y, rest, &anchor[lanes.clone()], &c0[lanes]);
+            for l in 0..PAIR {
+                for a in 0..3 {
+                    sum[a].0[half * PAIR + l] = hs[a][l];
+                    for b in 0..3 {
+                        m[a][b].0[half * PAIR + l] = hm[a][b][l];
+                    }
+                }
+            }
+        }
+        Moments { sum, m }
+    }
+
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn pair_moments(
+        &self,
+        h: usize,
+        y: &[Vec3],
+        rest: &[Vec3],
+        anchor: &[Vec3],
+        c0: &[Vec3],
+    ) -> ([[f64; PAIR]; 3], [[[f64; PAIR]; 3]; 3]) {
+        let range = self.offsets[h] as usize..self.offsets[h + 1] as usize;
+        let mut sum = [[0.0; PAIR]; 3];
+        let mut m = [[[0.0; PAIR]; 3]; 3];
+        for (slot, w) in self.members[range.clone()].iter().zip(&self.weights[range]) {
+            let yi = slot.map(|i| y[i as usize]);
+            let xi = slot.map(|i| rest[i as usize]);
+            let p: [[f64; PAIR]; 3] = std::array::from_fn(|a| std::array::from_fn(|l| yi[l][a] - anchor[l][a]));
+            let q: [[f64; PAIR]; 3] = std::array::from_fn(|b| std::array::from_fn(|l| xi[l][b] - c0[l][b]));
+            for a in 0..3 {
+                let wp: [f64; PAIR] = std::array::from_fn(|l| w[l] * p[a][l]);
+                for l in 0..PAIR {
+                    sum[a][l] += wp[l];
+                    for b in 0..3 {
+                        m[a][b][l] += wp[l] * q[b][l];
+                    }
+                }
+            }
+        }
+        (sum, m)
+    }
+}

@@ -1,0 +1,397 @@
+//! The C ABI of docs/web.md. Every export checks its handle and pointers (null, alignment,
+//! and on wasm32 the module's memory bounds), reports failures as a status or a null/NaN
+//! result with a message (`ck_error_ptr`/`ck_error_len`), and never unwinds across the ABI.
+
+use std::alloc::{alloc, dealloc, Layout};
+use std::cell::RefCell;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use crate::cavity::cavity_volume;
+use crate::curve::{Curve, Kind};
+use crate::heart::{weight_model, Heart, HeartInput, Params, Vec3};
+
+const OK: i32 = 0;
+const FAILED: i32 = 1;
+const ALIGN: usize = 8;
+
+thread_local! {
+    static LAST_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
+    /// Live handles: a freed or made-up handle is refused instead of dereferenced.
+    static LIVE: RefCell<Vec<usize>> = const { RefCell::new(Vec::new()) };
+}
+
+fn set_error(msg: String) {
+    LAST_ERROR.with(|e| *e.borrow_mut() = msg);
+}
+
+/// Runs `f`, turning an error (or a panic, where the target unwinds) into a message.
+fn guard<T>(what: &str, fallback: T, f: impl FnOnce() -> Result<T, String>) -> T {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(v)) => v,
+        Ok(Err(msg)) => {
+            set_error(format!("{what}: {msg}"));
+            fallback
+        }
+        Err(_) => {
+            set_error(format!("{what}: internal error"));
+            fallback
+        }
+    }
+}
+
+fn status(what: &str, f: impl FnOnce() -> Result<(), String>) -> i32 {
+    guard(what, FAILED, || f().map(|()| OK))
+}
+
+#[cfg(target_arch = "wasm32")]
+fn memory_end() -> usize {
+    core::arch::wasm32::memory_size(0) * 65536
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn memory_end() -> usize {
+    usize::MAX
+}
+
+/// The `len` elements at `ptr` as a slice, after checking what can be checked.
+///
+/// # Safety
+/// The caller (the host) promises that `ptr` points to `len` initialised elements it
+/// owns; what is checked here is null, alignment and (on wasm32) the memory bounds.
+unsafe fn slice<'a, T>(name: &str, ptr: *const T, len: usize) -> Result<&'a [T], String> {
+    if len == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(format!("{name} is a null pointer"));
+    }
+    if !(ptr as usize).is_multiple_of(std::mem::align_of::<T>()) {
+        return Err(format!(
+            "{name} at {} is not aligned to {} bytes",
+            ptr as usize,
+            std::mem::align_of::<T>()
+        ));
+    }
+    let bytes = len
+        .checked_mul(std::mem::size_of::<T>())
+        .filter(|&b| b <= isize::MAX as usize)
+        .ok_or_else(|| format!("{name}: {len} elements overflow the address space"))?;
+    match (ptr as usize).checked_add(bytes) {
+        Some(end) if end <= memory_end() => Ok(std::slice::from_raw_parts(ptr, len)),
+        _ => Err(format!(
+            "{name}: {len} elements at {} run past the memory",
+            ptr as usize
+        )),
+    }
+}
+
+/// A live heart behind a handle, or an error naming the handle.
+///
+/// # Safety
+/// Live handles come from `ck_heart_new`; the host must not use one concurrently.
+unsafe fn heart<'a>(h: *mut Heart) -> Result<&'a mut Heart, String> {
+    let live = LIVE.with(|l| l.borrow().contains(&(h as usize)));
+    if !live {
+        return Err(format!("{} is not a live heart handle", h as usize));
+    }
+    Ok(&mut *h)
+}
+
+/// `count · per` without wrapping (usize is 32 bits on wasm32).
+fn elements(name: &str, count: usize, per: usize) -> Result<usize, String> {
+    count
+        .checked_mul(per)
+        .ok_or_else(|| format!("{name}: {count} × {per} elements overflow"))
+}
+
+fn vec3s(flat: &[f64]) -> Vec<Vec3> {
+    flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+// -- memory -------------------------------------------------------------------------------
+
+/// `bytes` of 8-byte aligned memory for the host to fill; null on failure.
+#[no_mangle]
+pub extern "C" fn ck_alloc(bytes: usize) -> *mut u8 {
+    guard("ck_alloc", std::ptr::null_mut(), || {
+        let layout = Layout::from_size_align(bytes.max(1), ALIGN).map_err(|e| e.to_string())?;
+        // SAFETY: the layout has a non-zero size.
+        let ptr = unsafe { alloc(layout) };
+        if ptr.is_null() {
+            return Err(format!("out of memory for {bytes} bytes"));
+        }
+        Ok(ptr)
+    })
+}
+
+/// Gives back memory from `ck_alloc(bytes)` (the same `bytes`).
+///
+/// # Safety
+/// `ptr` must come from `ck_alloc(bytes)` and not have been freed.
+#[no_mangle]
+pub unsafe extern "C" fn ck_free(ptr: *mut u8, bytes: usize) {
+    if ptr.is_null() {
+        return;
+    }
+    if let Ok(layout) = Layout::from_size_align(bytes.max(1), ALIGN) {
+        dealloc(ptr, layout);
+    }
+}
+
+#[no_mangle]
+pub extern "C" fn ck_error_ptr() -> *const u8 {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+#[no_mangle]
+pub extern "C" fn ck_error_len() -> usize {
+    LAST_ERROR.with(|e| e.borrow().len())
+}
+
+// -- the heart ----------------------------------------------------------------------------
+
+/// Builds a heart from the model arrays (n vertices, m tets); null on error.
+///
+/// # Safety
+/// Each pointer must point to its array (3n, 4m, 3n, n, n, n elements).
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn ck_heart_new(
+    rest: *const f64,
+    n: u32,
+    tets: *const u32,
+    m: u32,
+    fibers: *const f64,
+    masses: *const f64,
+    labels: *const u8,
+    delay: *const f64,
+    weights: u32,
+) -> *mut Heart {
+    guard("ck_heart_new", std::ptr::null_mut(), || {
+        let (n, m) = (n as usize, m as usize);
+        let rest = vec3s(slice("rest", rest, elements("rest", n, 3)?)?);
+        let tets: Vec<[u32; 4]> = slice("tets", tets, elements("tets", m, 4)?)?
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect();
+        let fibers = vec3s(slice("fibers", fibers, elements("fibers", n, 3)?)?);
+        let input = HeartInput {
+            rest: &rest,
+            tets: &tets,
+            fibers: &fibers,
+            masses: slice("masses", masses, n)?,
+            labels: slice("labels", labels, n)?,
+            delay: slice("delay", delay, n)?,
+        };
+        let heart = Box::into_raw(Box::new(Heart::new(input, weight_model(weights)?)?));
+        LIVE.with(|l| l.borrow_mut().push(heart as usize));
+        Ok(heart)
+    })
+}
+
+/// Frees a heart (an unknown handle is ignored).
+///
+/// # Safety
+/// `h` must not be in use by the host elsewhere.
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_free(h: *mut Heart) {
+    let known = LIVE.with(|l| {
+        let mut l = l.borrow_mut();
+        let at = l.iter().position(|&p| p == h as usize);
+        at.map(|i| l.swap_remove(i)).is_some()
+    });
+    if known {
+        drop(Box::from_raw(h));
+    }
+}
+
+/// A label's curve (kind 0 linear, 1 smooth; label 255 = the default curve).
+///
+/// # Safety
+/// `phases` and `values` must point to `k` numbers each.
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_curve(
+    h: *mut Heart,
+    label: u32,
+    kind: u32,
+    phases: *const f64,
+    values: *const f64,
+    k: u32,
+) -> i32 {
+    status("ck_heart_set_curve", || {
+        let heart = heart(h)?;
+        let curve = Curve::new(
+            Kind::from_code(kind)?,
+            slice("phases", phases, k as usize)?,
+            slice("values", values, k as usize)?,
+        )?;
+        heart.set_curve(label, curve)
+    })
+}
+
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_excluded(h: *mut Heart, label: u32, excluded: u32) -> i32 {
+    status("ck_heart_set_excluded", || heart(h)?.set_excluded(label, excluded != 0))
+}
+
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_params(
+    h: *mut Heart,
+    max_contraction: f64,
+    iterations: u32,
+    dt: f64,
+    damping: f64,
+    cycle: f64,
+    volume_preservation: u32,
+) -> i32 {
+    status("ck_heart_set_params", || {
+        heart(h)?.set_params(Params {
+            max_contraction,
+            iterations,
+            dt,
+            damping,
+            cycle,
+            volume_preservation: volume_preservation != 0,
+        })
+    })
+}
+
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_weights(h: *mut Heart, weights: u32) -> i32 {
+    status("ck_heart_set_weights", || heart(h)?.set_weights(weight_model(weights)?))
+}
+
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_step(h: *mut Heart) -> i32 {
+    status("ck_heart_step", || heart(h)?.step())
+}
+
+/// The time (s); NaN for an unknown handle.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_time(h: *mut Heart) -> f64 {
+    guard("ck_heart_time", f64::NAN, || Ok(heart(h)?.time()))
+}
+
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_time(h: *mut Heart, t: f64) -> i32 {
+    status("ck_heart_set_time", || heart(h)?.set_time(t))
+}
+
+/// 3n positions (mm), valid until the next call into the module; null for an unknown
+/// handle.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_positions(h: *mut Heart) -> *const f64 {
+    guard("ck_heart_positions", std::ptr::null(), || {
+        Ok(heart(h)?.positions().as_ptr() as *const f64)
+    })
+}
+
+/// n contraction values of the last frame.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_contraction(h: *mut Heart) -> *const f64 {
+    guard("ck_heart_contraction", std::ptr::null(), || {
+        Ok(heart(h)?.contraction().as_ptr())
+    })
+}
+
+/// External force (µN) on one vertex, kept until changed.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_force(h: *mut Heart, vertex: u32, fx: f64, fy: f64, fz: f64) -> i32 {
+    status("ck_heart_set_force", || heart(h)?.set_force(vertex, [fx, fy, fz]))
+}
+
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_clear_forces(h: *mut Heart) -> i32 {
+    status("ck_heart_clear_forces", || {
+        heart(h)?.clear_forces();
+        Ok(())
+    })
+}
+
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_reset(h: *mut Heart) -> i32 {
+    status("ck_heart_reset", || {
+        heart(h)?.reset();
+        Ok(())
+    })
+}
+
+// -- stateless helpers ----------------------------------------------------------------------
+
+/// A curve's value at `phase`; NaN (with a message) for invalid knots.
+///
+/// # Safety
+/// `phases` and `values` must point to `k` numbers each.
+#[no_mangle]
+pub unsafe extern "C" fn ck_curve_eval(kind: u32, phases: *const f64, values: *const f64, k: u32, phase: f64) -> f64 {
+    guard("ck_curve_eval", f64::NAN, || {
+        let curve = Curve::new(
+            Kind::from_code(kind)?,
+            slice("phases", phases, k as usize)?,
+            slice("values", values, k as usize)?,
+        )?;
+        Ok(curve.eval(phase))
+    })
+}
+
+/// Closed cavity volume (mm³) of `k` triangles and `n_loops` openings (their vertex
+/// lists one after the other in `loops`, `loop_lengths` long); NaN on error.
+///
+/// # Safety
+/// `positions` must hold every vertex the triangles and loops name, 3 numbers each.
+#[no_mangle]
+pub unsafe extern "C" fn ck_cavity_volume(
+    positions: *const f64,
+    tris: *const u32,
+    k: u32,
+    loops: *const u32,
+    loop_lengths: *const u32,
+    n_loops: u32,
+) -> f64 {
+    guard("ck_cavity_volume", f64::NAN, || {
+        let flat = slice("tris", tris, elements("tris", k as usize, 3)?)?;
+        let lengths = slice("loop_lengths", loop_lengths, n_loops as usize)?;
+        let total = lengths
+            .iter()
+            .try_fold(0usize, |sum, &l| sum.checked_add(l as usize))
+            .ok_or("loop_lengths overflow")?;
+        let loop_flat = slice("loops", loops, total)?;
+        // Every index is then in range: the positions are checked to hold them all.
+        let n = flat.iter().chain(loop_flat).map(|&v| v as usize + 1).max().unwrap_or(0);
+        let x = vec3s(slice("positions", positions, elements("positions", n, 3)?)?);
+        let tris: Vec<[u32; 3]> = flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let mut parts = Vec::with_capacity(lengths.len());
+        let mut start = 0;
+        for &l in lengths {
+            parts.push(&loop_flat[start..start + l as usize]);
+            start += l as usize;
+        }
+        Ok(cavity_volume(&x, &tris, &parts))
+    })
+}

@@ -1,0 +1,275 @@
+//! `Heart`: the core solver with the timing of `cardiokin.simulation.Simulation` (per-label
+//! curves, per-vertex activation delays, excluded labels) and its step parameters.
+
+use cardiokin_core::{Solver, StepParams, WeightModel};
+
+use crate::curve::Curve;
+
+pub type Vec3 = [f64; 3];
+
+/// The label number that addresses the default curve.
+pub const DEFAULT_CURVE: usize = 255;
+const LABELS: usize = 256;
+
+/// The rest state everything is rebuilt from when the weight model changes.
+struct Rest {
+    positions: Vec<Vec3>,
+    tets: Vec<[u32; 4]>,
+    fibers: Vec<Vec3>,
+    masses: Vec<f64>,
+}
+
+pub struct Heart {
+    rest: Rest,
+    solver: Solver,
+    labels: Vec<u8>,
+    delay: Vec<f64>,
+    /// Curves by label; `DEFAULT_CURVE` holds the default (Fig. 5A until set).
+    curves: Vec<Option<Curve>>,
+    excluded: [bool; LABELS],
+    params: StepParams,
+    cycle: f64,
+    time: f64,
+    contraction: Vec<f64>,
+    forces: Vec<Vec3>,
+}
+
+/// The arrays a heart is built from (units mm, g, s).
+pub struct HeartInput<'a> {
+    pub rest: &'a [Vec3],
+    pub tets: &'a [[u32; 4]],
+    pub fibers: &'a [Vec3],
+    pub masses: &'a [f64],
+    pub labels: &'a [u8],
+    pub delay: &'a [f64],
+}
+
+pub fn weight_model(code: u32) -> Result<WeightModel, String> {
+    match code {
+        0 => Ok(WeightModel::Anisotropic),
+        1 => Ok(WeightModel::Isotropic),
+        _ => Err(format!("weights must be 0 (anisotropic) or 1 (isotropic), got {code}")),
+    }
+}
+
+/// One thread: the wasm core runs in the page's single thread.
+fn new_solver(rest: &Rest, weights: WeightModel) -> Result<Solver, String> {
+    Solver::new(&rest.positions, &rest.tets, &rest.fibers, &rest.masses, weights, 1).map_err(|e| e.to_string())
+}
+
+impl Heart {
+    pub fn new(input: HeartInput<'_>, weights: WeightModel) -> Result<Heart, String> {
+        let n = input.rest.len();
+        for (name, len) in [
+            ("fibers", input.fibers.len()),
+            ("masses", input.masses.len()),
+            ("labels", input.labels.len()),
+            ("delay", input.delay.len()),
+        ] {
+            if len != n {
+                return Err(format!("{name} has {len} entries, expected one per vertex ({n})"));
+            }
+        }
+        if let Some(i) = input.delay.iter().position(|d| !d.is_finite()) {
+            return Err(format!("delay of vertex {i} is not finite"));
+        }
+        let rest = Rest {
+            positions: input.rest.to_vec(),
+            tets: input.tets.to_vec(),
+            fibers: input.fibers.to_vec(),
+            masses: input.masses.to_vec(),
+        };
+        let solver = new_solver(&rest, weights)?;
+        let mut curves = vec![None; LABELS];
+        curves[DEFAULT_CURVE] = Some(Curve::paper_fig5a());
+        Ok(Heart {
+            rest,
+            solver,
+            labels: input.labels.to_vec(),
+            delay: input.delay.to_vec(),
+            curves,
+            excluded: [false; LABELS],
+            params: StepParams {
+                max_contraction: 0.5,
+                ..StepParams::default()
+            },
+            cycle: 1.0,
+            time: 0.0,
+            contraction: vec![0.0; n],
+            forces: vec![[0.0; 3]; n],
+        })
+    }
+
+    pub fn n_vertices(&self) -> usize {
+        self.labels.len()
+    }
+
+    /// A label's curve (`DEFAULT_CURVE` = the default one).
+    pub fn set_curve(&mut self, label: u32, curve: Curve) -> Result<(), String> {
+        let slot = label_slot(label)?;
+        self.curves[slot] = Some(curve);
+        Ok(())
+    }
+
+    pub fn set_excluded(&mut self, label: u32, excluded: bool) -> Result<(), String> {
+        let slot = label_slot(label)?;
+        if slot == DEFAULT_CURVE {
+            return Err(format!("label {DEFAULT_CURVE} names the default curve, not a label"));
+        }
+        self.excluded[slot] = excluded;
+        Ok(())
+    }
+
+    /// Checked as `cardiokin.simulation.check_parameters`.
+    pub fn set_params(&mut self, p: Params) -> Result<(), String> {
+        p.check()?;
+        self.params.max_contraction = p.max_contraction;
+        self.params.stiffness_iterations = p.iterations as usize;
+        self.params.dt = p.dt;
+        self.params.damping = p.damping;
+        self.params.volume_preservation = p.volume_preservation;
+        self.cycle = p.cycle;
+        Ok(())
+    }
+
+    /// Rebuilds the solver with another weight model, keeping positions, velocities and
+    /// forces.
+    pub fn set_weights(&mut self, weights: WeightModel) -> Result<(), String> {
+        let mut solver = new_solver(&self.rest, weights)?;
+        let err = |e: cardiokin_core::CoreError| e.to_string();
+        solver
+            .set_state(self.solver.positions(), self.solver.velocities())
+            .map_err(err)?;
+        solver.set_forces(&self.forces).map_err(err)?;
+        self.solver = solver;
+        Ok(())
+    }
+
+    /// c_r(t) = curve_label((t − delay_r) mod T / T), 0 for excluded labels.
+    pub fn contraction_at(&self, t: f64, out: &mut [f64]) {
+        let default = self.curves[DEFAULT_CURVE].as_ref();
+        for (r, c) in out.iter_mut().enumerate() {
+            let label = self.labels[r] as usize;
+            if self.excluded[label] {
+                *c = 0.0;
+                continue;
+            }
+            let phase = (t - self.delay[r]).rem_euclid(self.cycle) / self.cycle;
+            *c = match self.curves[label].as_ref().or(default) {
+                Some(curve) => curve.eval(phase),
+                None => 0.0,
+            };
+        }
+    }
+
+    /// One frame: t + dt, the contraction there, the core step (on error nothing changes).
+    pub fn step(&mut self) -> Result<(), String> {
+        let t = self.time + self.params.dt;
+        let mut c = std::mem::take(&mut self.contraction);
+        self.contraction_at(t, &mut c);
+        let result = self.solver.step(&c, &self.params).map_err(|e| e.to_string());
+        self.contraction = c;
+        result?;
+        self.time = t;
+        Ok(())
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn set_time(&mut self, t: f64) -> Result<(), String> {
+        if !t.is_finite() {
+            return Err(format!("time must be finite, got {t}"));
+        }
+        self.time = t;
+        Ok(())
+    }
+
+    pub fn positions(&self) -> &[Vec3] {
+        self.solver.positions()
+    }
+
+    pub fn contraction(&self) -> &[f64] {
+        &self.contraction
+    }
+
+    pub fn set_force(&mut self, vertex: u32, force: Vec3) -> Result<(), String> {
+        let n = self.n_vertices();
+        let i = vertex as usize;
+        if i >= n {
+            return Err(format!("vertex {vertex} does not exist (the model has {n})"));
+        }
+        if !force.iter().all(|f| f.is_finite()) {
+            return Err(format!("force on vertex {vertex} must be finite, got {force:?}"));
+        }
+        self.forces[i] = force;
+        self.solver.set_forces(&self.forces).map_err(|e| e.to_string())
+    }
+
+    pub fn clear_forces(&mut self) {
+        self.forces.fill([0.0; 3]);
+        // Zero forces of the right length are always accepted.
+        let _ = self.solver.set_forces(&self.forces);
+    }
+
+    /// Rest shape, zero velocity, t = 0 (curves, parameters and forces are kept).
+    pub fn reset(&mut self) {
+        let still = vec![[0.0; 3]; self.n_vertices()];
+        // The rest positions were accepted at construction, so this cannot fail.
+        let _ = self.solver.set_state(&self.rest.positions, &still);
+        self.time = 0.0;
+        self.contraction.fill(0.0);
+    }
+}
+
+fn label_slot(label: u32) -> Result<usize, String> {
+    if label as usize >= LABELS {
+        return Err(format!("label must be in 0..=255, got {label}"));
+    }
+    Ok(label as usize)
+}
+
+/// The step parameters of `ck_heart_set_params`.
+#[derive(Debug, Clone, Copy)]
+pub struct Params {
+    pub max_contraction: f64,
+    pub iterations: u32,
+    pub dt: f64,
+    pub damping: f64,
+    pub cycle: f64,
+    pub volume_preservation: bool,
+}
+
+impl Params {
+    fn check(&self) -> Result<(), String> {
+        if !(0.0..1.0).contains(&self.max_contraction) {
+            return Err(format!(
+                "max_contraction (A^mc) must be in [0, 1), got {}",
+                self.max_contraction
+            ));
+        }
+        if !(self.cycle.is_finite() && self.cycle > 0.0) {
+            return Err(format!(
+                "cycle must be a positive number of seconds, got {}",
+                self.cycle
+            ));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(format!("dt must be a positive number of seconds, got {}", self.dt));
+        }
+        if self.dt > self.cycle {
+            return Err(format!(
+                "dt ({} s) must not exceed the cycle ({} s)",
+                self.dt, self.cycle
+            ));
+        }
+        if self.iterations < 1 {
+            return Err("stiffness_iterations (M) must be a whole number >= 1, got 0".into());
+        }
+        if !(0.0..=1.0).contains(&self.damping) {
+            return Err(format!("damping must be in [0, 1], got {}", self.damping));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,266 @@
+//! The C ABI on the host: handles, pointers, statuses and messages, and the timing of a
+//! small heart (a cube of six tets).
+
+use cardiokin_wasm::abi::*;
+use cardiokin_wasm::Heart;
+
+fn error() -> String {
+    let bytes = unsafe { std::slice::from_raw_parts(ck_error_ptr(), ck_error_len()) };
+    String::from_utf8(bytes.to_vec()).unwrap()
+}
+
+/// The unit cube's corners (vertex i at (i&1, i>>1&1, i>>2&1)) and its six Kuhn tets,
+/// ordered positively.
+fn cube() -> (Vec<f64>, Vec<u32>) {
+    let x: Vec<[f64; 3]> = (0..8)
+        .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
+        .collect();
+    let mut tets = [
+        [0, 1, 3, 7],
+        [0, 1, 5, 7],
+        [0, 2, 3, 7],
+        [0, 2, 6, 7],
+        [0, 4, 5, 7],
+        [0, 4, 6, 7],
+    ];
+    for t in tets.iter_mut() {
+        let e = |k: usize| [0, 1, 2].map(|a| x[t[k] as usize][a] - x[t[0] as usize][a]);
+        let (a, b, c) = (e(1), e(2), e(3));
+        let det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]);
+        if det < 0.0 {
+            t.swap(2, 3);
+        }
+    }
+    (x.concat(), tets.concat())
+}
+
+struct Cube {
+    h: *mut Heart,
+}
+
+impl Cube {
+    /// Labels: vertices 0-3 label 1, 4-7 label 2; delay 0.1 s on vertex 7.
+    fn new() -> Cube {
+        let (x, tets) = cube();
+        let fibers: Vec<f64> = (0..8).flat_map(|_| [1.0, 0.0, 0.0]).collect();
+        let masses = [0.125; 8];
+        let labels = [1u8, 1, 1, 1, 2, 2, 2, 2];
+        let mut delay = [0.0; 8];
+        delay[7] = 0.1;
+        let h = unsafe {
+            ck_heart_new(
+                x.as_ptr(),
+                8,
+                tets.as_ptr(),
+                6,
+                fibers.as_ptr(),
+                masses.as_ptr(),
+                labels.as_ptr(),
+                delay.as_ptr(),
+                0,
+            )
+        };
+        assert!(!h.is_null(), "{}", error());
+        Cube { h }
+    }
+
+    fn positions(&self) -> Vec<f64> {
+        unsafe { std::slice::from_raw_parts(ck_heart_positions(self.h), 24).to_vec() }
+    }
+
+    fn contraction(&self) -> Vec<f64> {
+        unsafe { std::slice::from_raw_parts(ck_heart_contraction(self.h), 8).to_vec() }
+    }
+}
+
+impl Drop for Cube {
+    fn drop(&mut self) {
+        unsafe { ck_heart_free(self.h) };
+    }
+}
+
+#[test]
+fn a_heart_steps_and_contracts_by_its_curves_and_delays() {
+    let c = Cube::new();
+    let h = c.h;
+    unsafe {
+        // Label 1: a ramp 0 → 1 over the cycle; label 2: the default curve (a constant
+        // 0.5 here); cycle 1 s, dt 0.25 s.
+        let (p, v) = ([0.0, 1.0], [0.0, 1.0]);
+        assert_eq!(ck_heart_set_curve(h, 1, 0, p.as_ptr(), v.as_ptr(), 2), 0, "{}", error());
+        let half = [0.5, 0.5];
+        assert_eq!(ck_heart_set_curve(h, 255, 1, p.as_ptr(), half.as_ptr(), 2), 0);
+        assert_eq!(ck_heart_set_params(h, 0.3, 4, 0.25, 1.0, 1.0, 1), 0, "{}", error());
+        assert_eq!(ck_heart_step(h), 0, "{}", error());
+        assert_eq!(ck_heart_time(h), 0.25);
+        let c1 = c.contraction();
+        // Exact binary fractions: phase 0.25 on label 1, 0.5 on label 2.
+        assert_eq!(&c1[..4], &[0.25; 4]);
+        assert_eq!(&c1[4..7], &[0.5; 3]);
+        assert_eq!(c1[7], 0.5);
+        // Excluding label 2 zeroes it on the next frame.
+        assert_eq!(ck_heart_set_excluded(h, 2, 1), 0);
+        assert_eq!(ck_heart_step(h), 0);
+        assert_eq!(&c.contraction()[4..], &[0.0; 4]);
+        assert_eq!(&c.contraction()[..4], &[0.5; 4]);
+        // The delay wraps: vertex 3 (label 1, no delay) at t = 0.75 has phase 0.75.
+        assert_eq!(ck_heart_set_excluded(h, 2, 0), 0);
+        assert_eq!(ck_heart_set_time(h, 0.5), 0);
+        assert_eq!(ck_heart_step(h), 0);
+        assert_eq!(c.contraction()[3], 0.75);
+        // Positions moved and stay finite; reset restores the rest shape and the clock.
+        let (rest, _) = cube();
+        assert!(c.positions().iter().all(|x| x.is_finite()));
+        assert_ne!(c.positions(), rest);
+        assert_eq!(ck_heart_reset(h), 0);
+        assert_eq!(c.positions(), rest);
+        assert_eq!(ck_heart_time(h), 0.0);
+    }
+}
+
+#[test]
+fn a_delayed_vertex_reads_its_curve_earlier_in_the_cycle() {
+    let c = Cube::new();
+    unsafe {
+        let (p, v) = ([0.0, 1.0], [0.0, 1.0]);
+        assert_eq!(ck_heart_set_curve(c.h, 2, 0, p.as_ptr(), v.as_ptr(), 2), 0);
+        assert_eq!(ck_heart_set_params(c.h, 0.3, 2, 0.25, 1.0, 1.0, 1), 0);
+        assert_eq!(ck_heart_step(c.h), 0);
+        let k = c.contraction();
+        assert_eq!(k[6], 0.25);
+        // Vertex 7 has delay 0.1 s: phase 0.15 (up to the rounding of 0.25 − 0.1).
+        assert!((k[7] - 0.15).abs() < 1e-15, "{}", k[7]);
+        // A delay past t wraps round the cycle: t − delay = −0.1 → phase 0.9.
+        assert_eq!(ck_heart_set_time(c.h, -0.25), 0);
+        assert_eq!(ck_heart_step(c.h), 0);
+        assert!((c.contraction()[7] - 0.9).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn forces_move_the_pulled_vertex_and_switching_weights_keeps_the_state() {
+    let c = Cube::new();
+    unsafe {
+        assert_eq!(ck_heart_set_params(c.h, 0.0, 10, 0.01, 1.0, 1.0, 1), 0);
+        assert_eq!(ck_heart_set_force(c.h, 7, 0.0, 0.0, 1e4), 0, "{}", error());
+        assert_eq!(ck_heart_step(c.h), 0);
+        let z = c.positions()[3 * 7 + 2];
+        assert!(z > 1.0, "pulled vertex at z = {z}");
+        let before = c.positions();
+        assert_eq!(ck_heart_set_weights(c.h, 1), 0, "{}", error());
+        assert_eq!(c.positions(), before);
+        assert_eq!(ck_heart_clear_forces(c.h), 0);
+        assert_eq!(ck_heart_set_force(c.h, 8, 0.0, 0.0, 1.0), 1);
+        assert!(error().contains("vertex 8"), "{}", error());
+        assert_eq!(ck_heart_set_force(c.h, 0, f64::NAN, 0.0, 1.0), 1);
+    }
+}
+
+#[test]
+fn bad_parameters_are_refused_with_a_message_and_change_nothing() {
+    let c = Cube::new();
+    unsafe {
+        assert_eq!(ck_heart_set_params(c.h, 1.0, 10, 0.01, 1.0, 1.0, 1), 1);
+        assert!(error().contains("max_contraction"), "{}", error());
+        assert_eq!(ck_heart_set_params(c.h, 0.5, 0, 0.01, 1.0, 1.0, 1), 1);
+        assert!(error().contains("stiffness_iterations"));
+        assert_eq!(ck_heart_set_params(c.h, 0.5, 10, 2.0, 1.0, 1.0, 1), 1);
+        assert!(error().contains("must not exceed the cycle"));
+        assert_eq!(ck_heart_set_params(c.h, 0.5, 10, 0.01, 1.5, 1.0, 1), 1);
+        assert_eq!(ck_heart_set_params(c.h, 0.5, 10, 0.01, 1.0, f64::INFINITY, 1), 1);
+        assert_eq!(ck_heart_set_weights(c.h, 7), 1);
+        assert_eq!(ck_heart_set_time(c.h, f64::NAN), 1);
+        assert_eq!(ck_heart_set_excluded(c.h, 255, 1), 1);
+        assert_eq!(ck_heart_set_excluded(c.h, 300, 1), 1);
+        let (p, v) = ([0.0, 0.5, 0.4], [0.0, 1.0, 0.0]);
+        assert_eq!(ck_heart_set_curve(c.h, 1, 0, p.as_ptr(), v.as_ptr(), 3), 1);
+        assert!(error().contains("phase 2"), "{}", error());
+        assert_eq!(ck_heart_time(c.h), 0.0);
+    }
+}
+
+#[test]
+fn null_freed_and_made_up_handles_and_bad_pointers_are_refused() {
+    unsafe {
+        let null = std::ptr::null_mut();
+        assert_eq!(ck_heart_step(null), 1);
+        assert!(error().contains("not a live heart handle"), "{}", error());
+        assert!(ck_heart_time(null).is_nan());
+        assert!(ck_heart_positions(null).is_null());
+        let made_up = 0x1000 as *mut Heart;
+        assert_eq!(ck_heart_reset(made_up), 1);
+        ck_heart_free(made_up); // ignored, not dereferenced
+        let c = Cube::new();
+        let h = c.h;
+        drop(c);
+        assert_eq!(ck_heart_step(h), 1);
+
+        // A null array, an unaligned one, a bad weight code, a mismatched tet index.
+        let (x, tets) = cube();
+        let f: Vec<f64> = (0..8).flat_map(|_| [1.0, 0.0, 0.0]).collect();
+        let (m, l, d) = ([0.125; 8], [0u8; 8], [0.0; 8]);
+        let new = |rest: *const f64, tets: *const u32, weights: u32| {
+            ck_heart_new(
+                rest,
+                8,
+                tets,
+                6,
+                f.as_ptr(),
+                m.as_ptr(),
+                l.as_ptr(),
+                d.as_ptr(),
+                weights,
+            )
+        };
+        assert!(new(std::ptr::null(), tets.as_ptr(), 0).is_null());
+        assert!(error().contains("rest is a null pointer"), "{}", error());
+        let bytes = ck_alloc(8 * 25);
+        let unaligned = bytes.add(1) as *const f64;
+        assert!(new(unaligned, tets.as_ptr(), 0).is_null());
+        assert!(error().contains("not aligned"), "{}", error());
+        ck_free(bytes, 8 * 25);
+        assert!(new(x.as_ptr(), tets.as_ptr(), 2).is_null());
+        assert!(error().contains("weights"));
+        let mut bad = tets.clone();
+        bad[5] = 9;
+        assert!(new(x.as_ptr(), bad.as_ptr(), 0).is_null());
+        assert!(error().contains("ck_heart_new"), "{}", error());
+    }
+}
+
+#[test]
+fn memory_from_ck_alloc_is_aligned_and_reusable() {
+    unsafe {
+        for bytes in [0usize, 1, 7, 8, 1000] {
+            let p = ck_alloc(bytes);
+            assert!(!p.is_null());
+            assert_eq!(p as usize % 8, 0);
+            ck_free(p, bytes);
+        }
+        ck_free(std::ptr::null_mut(), 8); // a null free is a no-op
+    }
+}
+
+#[test]
+fn stateless_curve_and_cavity_helpers() {
+    unsafe {
+        let (p, v) = ([0.0, 0.25, 0.5, 0.75, 1.0], [0.0, 0.0, 1.0, 1.0, 0.0]);
+        assert_eq!(ck_curve_eval(0, p.as_ptr(), v.as_ptr(), 5, 0.375), 0.5);
+        assert!(ck_curve_eval(3, p.as_ptr(), v.as_ptr(), 5, 0.375).is_nan());
+        assert!(error().contains("kind"));
+
+        // The cube's bottom and sides, open at the top, closed by the lid over its loop.
+        let (x, _) = cube();
+        let tris: [u32; 30] = [
+            0, 1, 3, 0, 3, 2, 0, 4, 5, 0, 5, 1, 1, 5, 7, 1, 7, 3, 3, 7, 6, 3, 6, 2, 2, 6, 4, 2, 4, 0,
+        ];
+        let lp = [4u32, 5, 7, 6];
+        let lens = [4u32];
+        let vol = ck_cavity_volume(x.as_ptr(), tris.as_ptr(), 10, lp.as_ptr(), lens.as_ptr(), 1);
+        // 14 triple products of numbers ≤ 1: round-off of a few ulps.
+        assert!((vol - 1.0).abs() < 1e-14, "{vol}");
+        let nan = ck_cavity_volume(std::ptr::null(), tris.as_ptr(), 10, lp.as_ptr(), lens.as_ptr(), 1);
+        assert!(nan.is_nan());
+    }
+}

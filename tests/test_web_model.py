@@ -1,0 +1,209 @@
+"""The browser model format (docs/web.md): what is written reads back exactly, the chamber
+openings close the cavities as the native measures do, and the wall-thickness pairs give
+the LV measures' wall thickness."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cardiokin.curves import ContractionCurve
+from cardiokin.errors import InputError
+from cardiokin.experiments.heart_beat import build_model, build_timing
+from cardiokin.io.web_model import (
+    SolverParams,
+    WebModel,
+    fallback_depth,
+    read_web_model,
+    write_web_model,
+)
+from cardiokin.measures.chambers import chamber_volume_ml
+from cardiokin.measures.lv import LVMeasures
+from cardiokin.measures.volume import closed_cavity_volume
+from cardiokin.model import Model
+from cardiokin.scenario import parse_scenario
+from cardiokin.simulation import Simulation
+from cardiokin.timing import default_timing
+from meshes import block_mesh, smooth_fibers
+
+
+@pytest.fixture(scope="module")
+def heart(tmp_path_factory: pytest.TempPathFactory) -> tuple[Model, Path]:
+    """Four-chamber model A written as a web model."""
+    # One cache per session: the agreement test builds the same model.
+    cache = tmp_path_factory.getbasetemp() / "model-cache"
+    s = parse_scenario({"model": {"builtin": "four-chamber", "resolution": "A"}})
+    model, _ = build_model(s, cache)
+    timing, kwargs, activation = build_timing(model, s)
+    folder = tmp_path_factory.mktemp("web") / "model"
+    write_web_model(folder, model, timing, kwargs, activation)
+    return model, folder
+
+
+def block_model() -> Model:
+    points, tets = block_mesh(2, 1, 1, spacing=2.0, jitter=0.05)
+    return Model(points, tets, fibers=smooth_fibers(points), labels=np.arange(12) % 3,
+                 name="block")
+
+
+def test_arrays_read_back_exactly_with_their_dtypes(heart: tuple[Model, Path]) -> None:
+    model, folder = heart
+    web = read_web_model(folder)
+    a = web.arrays
+    np.testing.assert_array_equal(a["positions"], model.points)
+    np.testing.assert_array_equal(a["tets"], model.tets)
+    np.testing.assert_array_equal(a["fibers"], model.fibers)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(a["masses"], model.masses)
+    np.testing.assert_array_equal(a["labels"], model.labels)
+    np.testing.assert_array_equal(a["cell_labels"], model.cell_labels)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(a["boundary"], model.boundary_triangles())
+    np.testing.assert_array_equal(a["depth"], model.point_data["depth"].astype(np.float32))
+    assert {k: str(v.dtype) for k, v in a.items() if k in ("positions", "tets", "labels",
+                                                           "activation")} == {
+        "positions": "float64", "tets": "uint32", "labels": "uint8", "activation": "float32"}
+    assert all(e["offset"] % 8 == 0 for e in web.meta["arrays"].values())
+    assert web.meta["vertices"] == model.n_vertices and web.meta["tets"] == model.n_tets
+    assert web.meta["label_names"]["1"] == "LV"
+    assert web.meta["axis"] == pytest.approx(model.axis.tolist())  # type: ignore[union-attr]
+
+
+def test_timing_and_solver_metadata_rebuild_the_simulation_timing(
+        heart: tuple[Model, Path]) -> None:
+    model, folder = heart
+    meta = read_web_model(folder).meta
+    timing = default_timing()
+    assert meta["timing"]["cycle_s"] == timing.cycle
+    assert meta["timing"]["excluded_labels"] == [6]
+    for label, curve in timing.curves.items():
+        assert ContractionCurve.from_dict(meta["timing"]["curves"][str(label)]).to_dict() == \
+            curve.to_dict()
+    assert meta["solver"] == {"max_contraction": 0.5, "stiffness_iterations": 10, "dt_s": 0.01,
+                              "damping": 1.0, "weights": "anisotropic",
+                              "volume_preservation": True}
+
+
+def test_chamber_openings_close_each_cavity_as_the_native_measure(
+        heart: tuple[Model, Path]) -> None:
+    model, folder = heart
+    web = read_web_model(folder)
+    assert set(web.meta["chambers"]) == {"LV", "RV", "LA", "RA"}
+    x = model.points * np.array([1.1, 0.9, 1.05])  # a deformed state, not only the rest one
+    for chamber, entry in web.meta["chambers"].items():
+        tris = web.arrays[entry["triangles"]].astype(np.int64)
+        np.testing.assert_array_equal(tris, model.surfaces[entry["triangles"]])
+        loops = [web.arrays[o].astype(np.int64) for o in entry["openings"]]
+        assert loops, chamber
+        # The fan of docs/web.md, built here from the stored loops.
+        lids = []
+        for loop in loops:
+            c = x[loop].mean(axis=0)
+            lids.append(np.stack([x[np.roll(loop, -1)], x[loop],
+                                  np.broadcast_to(c, (len(loop), 3))], axis=1))
+        corners = np.concatenate([x[tris], *lids]) - x[tris].reshape(-1, 3).mean(axis=0)
+        mine = -np.einsum("ij,ij->i", corners[:, 0],
+                          np.cross(corners[:, 1], corners[:, 2])).sum() / 6.0
+        # Same fan, summed in another order and about another centre: round-off only.
+        assert mine == pytest.approx(1000 * chamber_volume_ml(x, model, chamber), rel=1e-12)
+        assert mine == pytest.approx(closed_cavity_volume(x, tris), rel=1e-12)
+
+
+def test_wall_thickness_pairs_give_the_lv_measure_at_rest_and_over_a_beat(
+        heart: tuple[Model, Path]) -> None:
+    model, folder = heart
+    pairs = read_web_model(folder).arrays["lv_thickness_pairs"].astype(np.int64)
+    lv = LVMeasures(model)
+    sim = Simulation(model, dt=0.1, stiffness_iterations=3, cycle=1.1, threads=1)
+    states = [model.points]
+    for _ in range(10):  # a coarse beat: h = 0.1 s over T = 1.1 s
+        sim.step()
+        states.append(sim.positions)
+    for x in states:
+        mine = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1).mean()
+        # The same pairs: equal up to the order of the mean's sum.
+        assert mine == pytest.approx(lv.wall_thickness_mm(x), rel=1e-14)
+    thick = [np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1).mean() for x in states]
+    assert max(thick) > thick[0] * 1.05  # the wall thickens in systole: the pairs measure it
+
+
+def test_a_model_without_chambers_depth_or_cell_labels(tmp_path: Path) -> None:
+    model = block_model()
+    timing = default_timing()
+    write_web_model(tmp_path, model, timing, timing.simulation_kwargs(),
+                    np.zeros(model.n_vertices))
+    web = read_web_model(tmp_path)
+    assert web.meta["chambers"] == {}
+    assert "lv_thickness_pairs" not in web.arrays
+    assert web.meta["axis"] is None
+    np.testing.assert_array_equal(web.arrays["depth"], 0.0)
+    np.testing.assert_array_equal(web.arrays["delay"], 0.0)
+    # Each tet takes its corners' most common label (smallest on ties).
+    corner = model.labels[model.tets]
+    for t, label in zip(corner, web.arrays["cell_labels"], strict=True):
+        counts = np.bincount(t, minlength=3)
+        assert label == int(np.argmax(counts))
+
+
+def test_fallback_depth_runs_from_epicardium_to_endocardium() -> None:
+    from cardiokin.geometry import lv_cylinder
+
+    model = lv_cylinder()
+    depth = fallback_depth(model)
+    assert depth.min() >= 0.0 and depth.max() <= 1.0
+    np.testing.assert_array_equal(depth[np.unique(model.surfaces["epicardium"])], 0.0)
+    np.testing.assert_array_equal(depth[np.unique(model.surfaces["endocardium"])], 1.0)
+    # The cylinder's own wall fraction is the radial position; the nearest-vertex ratio
+    # follows it to within the radial spacing of its layers.
+    spacing = 1.0 / (len(np.unique(np.round(model.point_data["wall_fraction"], 6))) - 1)
+    gap = np.abs(depth - (1.0 - model.point_data["wall_fraction"]))
+    assert gap.max() <= spacing
+
+
+def test_delays_come_from_the_simulation_kwargs(tmp_path: Path) -> None:
+    model = block_model()
+    timing = default_timing()
+    tau = np.linspace(0.1, 0.3, model.n_vertices)
+    kwargs = timing.simulation_kwargs(model, tau)
+    write_web_model(tmp_path, model, timing, kwargs, tau)
+    a = read_web_model(tmp_path).arrays
+    np.testing.assert_array_equal(a["delay"], kwargs["activation_delay"])
+    np.testing.assert_array_equal(a["activation"], tau.astype(np.float32))
+
+
+def test_bad_inputs_are_refused_naming_them(tmp_path: Path) -> None:
+    model = block_model()
+    timing = default_timing()
+    kwargs = timing.simulation_kwargs()
+    with pytest.raises(InputError, match="activation must hold 12"):
+        write_web_model(tmp_path, model, timing, kwargs, np.zeros(3))
+    big = Model(model.points, model.tets, fibers=model.fibers,
+                labels=np.full(model.n_vertices, 300))
+    with pytest.raises(InputError, match=r"labels\[0\] is 300"):
+        write_web_model(tmp_path, big, timing, kwargs, np.zeros(12))
+    with pytest.raises(InputError, match="weights"):
+        write_web_model(tmp_path, model, timing, kwargs, np.zeros(12),
+                        SolverParams(weights="stiff"))
+    assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+def test_read_refuses_other_formats_and_truncated_arrays(tmp_path: Path) -> None:
+    model = block_model()
+    timing = default_timing()
+    write_web_model(tmp_path, model, timing, timing.simulation_kwargs(), np.zeros(12))
+    meta_path = tmp_path / "model.json"
+    meta = json.loads(meta_path.read_text())
+    assert isinstance(read_web_model(tmp_path), WebModel)
+    # Keep 300 bytes: the positions fit (288 bytes), the tets after them do not.
+    (tmp_path / "model.bin").write_bytes((tmp_path / "model.bin").read_bytes()[:300])
+    with pytest.raises(InputError, match="array 'tets'"):
+        read_web_model(tmp_path)
+    meta_path.write_text(json.dumps({**meta, "version": 2}))
+    with pytest.raises(InputError, match="version 2"):
+        read_web_model(tmp_path)
+    meta_path.write_text("{}")
+    with pytest.raises(InputError, match="not a cardiokin-web-model"):
+        read_web_model(tmp_path)
+    with pytest.raises(InputError, match="cannot read"):
+        read_web_model(tmp_path / "missing")

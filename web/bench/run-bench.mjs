@@ -1,0 +1,129 @@
+#!/usr/bin/env node
+// The browser benchmark (`npm run bench`): in headless Chromium, for the four-chamber heart
+// at resolutions A, B and C, the time to the first frame, the wasm simulation ms/frame
+// (one thread, M = 10), frames per second with rendering while it beats, and rendering
+// alone (paused). Prints a table and writes ../out/web_bench.json.
+import { execFileSync } from "node:child_process";
+import { existsSync, mkdirSync, writeFileSync } from "node:fs";
+import { cpus, loadavg } from "node:os";
+import { fileURLToPath } from "node:url";
+import { chromium } from "@playwright/test";
+import { serve } from "../e2e/serve.mjs";
+import { CHROMIUM, CHROMIUM_ARGS } from "../e2e/chromium.mjs";
+
+const root = (p) => fileURLToPath(new URL(`../../${p}`, import.meta.url));
+const APP = root("python/cardiokin/viewer/app");
+const CARDIOKIN = root(".venv/bin/cardiokin");
+const PYTHON = root(".venv/bin/python");
+const NATIVE = fileURLToPath(new URL("./native_frame.py", import.meta.url));
+const OUT = root("out");
+const MODELS = root("out/web_bench_models");
+const RESOLUTIONS = (process.env.CARDIOKIN_BENCH_MODELS ?? "A,B,C").split(",");
+const SIM_FRAMES = Number(process.env.CARDIOKIN_BENCH_FRAMES ?? 60);
+const FPS_SECONDS = Number(process.env.CARDIOKIN_BENCH_SECONDS ?? 5);
+const [W, H] = (process.env.CARDIOKIN_BENCH_VIEWPORT ?? "1280x800").split("x").map(Number);
+const VIEWPORT = { width: W, height: H };
+
+function exportModel(resolution) {
+  const dir = `${MODELS}/${resolution}`;
+  const toml = `${MODELS}/heart_${resolution}.toml`;
+  mkdirSync(MODELS, { recursive: true });
+  writeFileSync(toml, `[model]\nbuiltin = "four-chamber"\nresolution = "${resolution}"\n`);
+  execFileSync(CARDIOKIN, ["export-web", dir, "--model", toml, "--model-only"], { stdio: ["ignore", "ignore", "inherit"] });
+  return `${resolution}/model/model.json`;
+}
+
+async function measure(browser, url) {
+  const page = await browser.newPage({ viewport: VIEWPORT });
+  const errors = [];
+  page.on("pageerror", (e) => errors.push(e.message));
+  const opened = Date.now();
+  await page.goto(url);
+  await page.waitForFunction(() => window.cardiokinError || window.cardiokin?.state().firstFrameMs != null,
+    null, { timeout: 60_000 });
+  const failure = await page.evaluate(() => window.cardiokinError ?? null);
+  if (failure) throw new Error(`${url}: ${failure}`);
+  const firstFrameMs = await page.evaluate(() => window.cardiokin.state().firstFrameMs);
+  const wallFirstFrameMs = Date.now() - opened;
+  const sim = await page.evaluate((frames) => {
+    const ck = window.cardiokin;
+    ck.play(false);
+    ck.setParam("iterations", 10);
+    ck.advance(5); // warm-up: JIT and caches
+    const t0 = performance.now();
+    ck.advance(frames);
+    return (performance.now() - t0) / frames;
+  }, SIM_FRAMES);
+  // Rendering alone (paused: the frame loop draws, the solver does not run).
+  const fpsOver = (seconds) => page.evaluate(async (s) => {
+    const ck = window.cardiokin;
+    await new Promise((r) => setTimeout(r, 500));
+    const f0 = ck.state().frame;
+    const t0 = performance.now();
+    await new Promise((r) => setTimeout(r, 1000 * s));
+    return ((ck.state().frame - f0) * 1000) / (performance.now() - t0);
+  }, seconds);
+  const renderFps = await fpsOver(FPS_SECONDS / 2);
+  await page.evaluate(() => window.cardiokin.play(true));
+  const t0 = await page.evaluate(() => window.cardiokin.state().time);
+  const beatFps = await fpsOver(FPS_SECONDS);
+  const s = await page.evaluate(() => window.cardiokin.state());
+  const simRate = (s.time - t0) / (FPS_SECONDS + 0.5); // simulated s per wall-clock s
+  await page.close();
+  return {
+    model: s.model.name, vertices: s.model.vertices, tets: s.model.tets,
+    first_frame_ms: Math.round(firstFrameMs), first_frame_wall_ms: wallFirstFrameMs,
+    wasm_sim_ms_per_frame: sim, fps_beating: beatFps, fps_render_only: renderFps,
+    real_time_fraction: simRate, render_scale: s.renderScale, triangles: s.drawnTriangles, errors,
+  };
+}
+
+/** The same frame in the native core (one thread), run after the browser is closed. */
+function nativeMs(resolution) {
+  const out = execFileSync(PYTHON, [NATIVE, `${MODELS}/${resolution}/model`, String(Math.max(5, SIM_FRAMES / 3))],
+    { encoding: "utf8" });
+  return JSON.parse(out).native_ms_per_frame;
+}
+
+async function main() {
+  if (!existsSync(`${APP}/index.html`)) throw new Error(`${APP} is not built: run make web-app`);
+  const urls = Object.fromEntries(RESOLUTIONS.map((r) => [r, exportModel(r)]));
+  const server = await serve([APP, MODELS]);
+  const browser = await chromium.launch({ executablePath: CHROMIUM, args: CHROMIUM_ARGS });
+  const rows = [];
+  try {
+    for (const r of RESOLUTIONS) {
+      const row = { resolution: r, ...(await measure(browser, `${server.url}?model=${urls[r]}`)) };
+      rows.push(row);
+      process.stderr.write(`measured ${r}: ${row.vertices} vertices\n`);
+    }
+  } finally {
+    await browser.close();
+    await server.close();
+  }
+  for (const row of rows) {
+    row.native_ms_per_frame = nativeMs(row.resolution);
+    row.wasm_over_native = row.wasm_sim_ms_per_frame / row.native_ms_per_frame;
+  }
+  const f = (v, d = 1) => (Number.isFinite(v) ? v.toFixed(d) : "-");
+  console.log("model            vertices    tets  first frame  wasm ms/frame (M=10)  native ms/frame  wasm/native  " +
+    "fps beating  fps render only  real time  scale");
+  for (const r of rows) {
+    console.log(`${`four-chamber ${r.resolution}`.padEnd(16)} ${String(r.vertices).padStart(8)} ${String(r.tets).padStart(7)} ` +
+      `${`${r.first_frame_ms} ms`.padStart(12)} ${f(r.wasm_sim_ms_per_frame, 2).padStart(21)} ` +
+      `${f(r.native_ms_per_frame, 2).padStart(16)} ${f(r.wasm_over_native, 2).padStart(12)} ${f(r.fps_beating).padStart(12)} ` +
+      `${f(r.fps_render_only).padStart(16)} ${`${f(100 * r.real_time_fraction, 0)} %`.padStart(10)}`);
+  }
+  const report = {
+    browser: CHROMIUM, viewport: VIEWPORT, renderer: "WebGL2 on SwiftShader (CPU)", cpus: cpus().length,
+    load_average: loadavg(), sim_frames: SIM_FRAMES, fps_seconds: FPS_SECONDS, rows,
+  };
+  mkdirSync(OUT, { recursive: true });
+  writeFileSync(`${OUT}/web_bench.json`, JSON.stringify(report, null, 2) + "\n");
+  console.log(`wrote ${OUT}/web_bench.json (load average ${loadavg().map((v) => v.toFixed(1)).join(" ")})`);
+}
+
+main().catch((e) => {
+  console.error(`bench: ${e.message}`);
+  process.exit(1);
+});

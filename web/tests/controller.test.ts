@@ -1,0 +1,113 @@
+// The controller driven headless: the real wasm core on a small cube, a recording renderer.
+import { readFileSync } from "node:fs";
+import { fileURLToPath } from "node:url";
+import { beforeAll, describe, expect, it } from "vitest";
+import { Controller } from "../src/app/controller";
+import { parseModel } from "../src/model/format";
+import type { Frame, Pick, Ray, Renderer } from "../src/render/types";
+import type { Vec3 } from "../src/logic/plane";
+import { CardiokinWasm } from "../src/wasm/heart";
+import { cubeGrid } from "./meshes";
+import { modelFiles } from "./modelFile";
+
+/** Looks along −z from z = 100 with an orthographic view of the square −1..1 → 0..10 mm. */
+class RecordingRenderer implements Renderer {
+  frames: Frame[] = [];
+  picked: Pick | null = null;
+  private s = 1;
+  setModel(): void {}
+  draw(frame: Frame): void {
+    this.frames.push({ ...frame, cap: frame.cap && { ...frame.cap } });
+  }
+  pick(): Pick | null {
+    return this.picked;
+  }
+  ray(x: number, y: number): Ray {
+    return { origin: [5 + 5 * x, 5 + 5 * y, 100], dir: [0, 0, -1] };
+  }
+  viewDirection(): Vec3 {
+    return [0, 0, -1];
+  }
+  project(p: Vec3): [number, number] {
+    return [(p[0] - 5) / 5, (p[1] - 5) / 5];
+  }
+  resetView(): void {}
+  turn(): void {}
+  setOrbit(): void {}
+  scale(): number {
+    return this.s;
+  }
+  setScale(s: number): void {
+    this.s = s;
+  }
+  drawnTriangles(): number {
+    return 0;
+  }
+  canvas(): HTMLCanvasElement {
+    throw new Error("no canvas in the headless tests");
+  }
+}
+
+let wasm: CardiokinWasm;
+beforeAll(async () => {
+  wasm = await CardiokinWasm.load(readFileSync(fileURLToPath(new URL("../public/cardiokin.wasm", import.meta.url))));
+});
+
+function controller(): { app: Controller; r: RecordingRenderer } {
+  const { meta, bin } = modelFiles(cubeGrid(3, 10));
+  const r = new RecordingRenderer();
+  return { app: new Controller(wasm, parseModel(meta, bin), r), r };
+}
+
+describe("Controller (headless)", () => {
+  it("a vertical stroke cuts the cube at x = 5: the cap is the 10 × 10 mm section", () => {
+    const { app, r } = controller();
+    expect(app.cut(0, -0.5, 0, 0.5)).toBe(true);
+    app.draw();
+    const cap = r.frames.at(-1)!.cap!;
+    expect(cap.count).toBeGreaterThan(0);
+    for (let i = 0; i < cap.count; i++) expect(cap.positions[3 * i]).toBeCloseTo(5, 4); // f32
+    expect(r.frames.at(-1)!.clip!.normal[1]).toBeCloseTo(0, 12);
+    app.clearCut();
+    app.draw();
+    expect(r.frames.at(-1)!.cap).toBeNull();
+  });
+
+  it("peeling at depth 0.5 (depth = x/10 here) shows the layer x >= 5 mm", () => {
+    const { app, r } = controller();
+    app.setPeel(0.5);
+    app.draw();
+    const layer = r.frames.at(-1)!.layer!;
+    expect(layer.count).toBeGreaterThan(0);
+    for (let i = 0; i < layer.count; i++) expect(layer.positions[3 * i]).toBeGreaterThanOrEqual(5 - 1e-4);
+    app.setPeel(0);
+    app.draw();
+    expect(r.frames.at(-1)!.layer).toBeNull();
+  });
+
+  it("a drag pulls the grabbed vertex; release stops the force", () => {
+    const { app, r } = controller();
+    app.setParams({ maxContraction: 0 });
+    const v = 63; // the corner (10, 10, 10)
+    r.picked = { point: app.vertex(v), vertex: v };
+    expect(app.grabAt(1, 1)).toBe(true);
+    app.pullTo(1.6, 1); // 3 mm to the right in the view plane
+    app.advance(10);
+    const pulled = app.vertex(v);
+    expect(pulled[0]).toBeGreaterThan(10.5); // mm: moved towards the target
+    app.release();
+    expect(app.grabbed()).toBeNull();
+    app.advance(100);
+    expect(app.shapeChange(v)).toBeLessThan(0.05 * Math.abs(pulled[0] - 10)); // recovered
+  });
+
+  it("parameters take effect while it runs; a bad one changes nothing", () => {
+    const { app } = controller();
+    app.advance(3);
+    expect(() => app.setParams({ iterations: 0 })).toThrowError();
+    expect(app.params.iterations).toBe(5);
+    app.setParams({ cycle: 2 });
+    expect(app.params.cycle).toBe(2);
+    expect(app.phase()).toBeCloseTo(0.03 / 2, 12);
+  });
+});

@@ -1,0 +1,39 @@
+import { describe, expect, it } from "vitest";
+import { ModelError, parseModel } from "../src/model/format";
+import { cubeGrid } from "./meshes";
+import { modelFiles } from "./modelFile";
+
+describe("parseModel", () => {
+  const m = cubeGrid(2);
+
+  it("reads every array back as written", () => {
+    const { meta, bin } = modelFiles(m);
+    const model = parseModel(meta, bin);
+    expect(model.vertexCount).toBe(27);
+    expect(model.tetCount).toBe(48);
+    expect(Array.from(model.positions)).toEqual(Array.from(m.positions));
+    expect(Array.from(model.tets)).toEqual(Array.from(m.tets));
+    expect(model.labelNames.get(1)).toBe("LV");
+    expect(model.solver.weights).toBe("anisotropic");
+    expect(model.defaultCurve.phases).toEqual([0, 0.5, 1]);
+    expect(model.thicknessPairs).toBeNull();
+  });
+
+  it("names the array with the wrong dtype", () => {
+    const { meta, bin } = modelFiles(m, { depth: [new Float64Array(27), [27]] });
+    expect(() => parseModel(meta, bin)).toThrowError(/array "depth": dtype float32 expected, got float64/);
+  });
+
+  it("names the tet entry that is not a vertex", () => {
+    const tets = m.tets.slice();
+    tets[13] = 99;
+    const { meta, bin } = modelFiles({ ...m, tets });
+    expect(() => parseModel(meta, bin)).toThrowError(/array "tets": entry 13 = 99 is not a vertex/);
+  });
+
+  it("refuses an array outside model.bin and a wrong version", () => {
+    const { meta, bin } = modelFiles(m);
+    expect(() => parseModel(meta, bin.slice(0, 100))).toThrowError(ModelError);
+    expect(() => parseModel({ ...meta, version: 2 }, bin)).toThrowError(/version 1 expected/);
+  });
+});

@@ -1,0 +1,95 @@
+// The wrapper against the real module (web/public/cardiokin.wasm, built by `make` first).
+import { readFileSync } from "node:fs";
+import { fileURLToPath } from "node:url";
+import { beforeAll, describe, expect, it } from "vitest";
+import { CardiokinWasm, WasmError } from "../src/wasm/heart";
+import { parseModel } from "../src/model/format";
+import { cubeGrid, TestMesh } from "./meshes";
+import { modelFiles } from "./modelFile";
+
+const WASM = fileURLToPath(new URL("../public/cardiokin.wasm", import.meta.url));
+let mod: CardiokinWasm;
+
+beforeAll(async () => {
+  mod = await CardiokinWasm.load(readFileSync(WASM));
+});
+
+/** The cube's surface turned inwards (a cavity) without its top face, and the top loop. */
+function openBox(m: TestMesh): { tris: Uint32Array; loop: Uint32Array } {
+  const top = (v: number) => m.positions[3 * v + 2] === 1;
+  const tris: number[] = [];
+  for (let f = 0; f < m.boundary.length; f += 3) {
+    const [a, b, c] = m.boundary.slice(f, f + 3);
+    if (!(top(a) && top(b) && top(c))) tris.push(a, c, b);
+  }
+  // The boundary edges, each used once, followed in the surface's direction.
+  const next = new Map<number, number>();
+  const edges = new Set<string>();
+  for (let f = 0; f < tris.length; f += 3) {
+    for (let k = 0; k < 3; k++) edges.add(`${tris[f + k]},${tris[f + ((k + 1) % 3)]}`);
+  }
+  for (const e of edges) {
+    const [a, b] = e.split(",").map(Number);
+    if (!edges.has(`${b},${a}`)) next.set(a, b);
+  }
+  const start = next.keys().next().value as number;
+  const loop = [start];
+  for (let v = next.get(start)!; v !== start; v = next.get(v)!) loop.push(v);
+  return { tris: new Uint32Array(tris), loop: new Uint32Array(loop) };
+}
+
+describe("cardiokin.wasm through the wrapper", () => {
+  it("evaluates a linear curve exactly and a smooth one through its knots", () => {
+    const lin = { kind: "linear" as const, phases: [0, 0.5, 1], values: [0, 1, 0] };
+    expect(mod.curveEval(lin, 0.25)).toBeCloseTo(0.5, 12);
+    expect(mod.curveEval(lin, 0.8)).toBeCloseTo(0.4, 12);
+    const smooth = { kind: "smooth" as const, phases: [0, 0.2, 0.6, 1], values: [0, 0.3, 1, 0] };
+    const at = mod.curveEvalMany(smooth, [0.2, 0.6, 0.4]);
+    expect(at[0]).toBeCloseTo(0.3, 12);
+    expect(at[1]).toBeCloseTo(1, 12);
+    // PCHIP keeps monotone data monotone: between knots 0.3 and 1 it stays inside.
+    expect(at[2]).toBeGreaterThan(0.3);
+    expect(at[2]).toBeLessThan(1);
+  });
+
+  it("closes a cavity by a fan over its opening: the open unit box holds 1 mm³", () => {
+    const m = cubeGrid(2);
+    const { tris, loop } = openBox(m);
+    const chamber = mod.prepareChamber(tris, [loop]);
+    const ptr = mod.copyIn(m.positions);
+    // The lid is planar, so the fan closes the box exactly: f64 round-off.
+    expect(mod.cavityVolume(ptr.ptr, chamber)).toBeCloseTo(1, 10);
+    mod.free(ptr);
+  });
+
+  it("a heart without contraction stays at rest; a force moves it; reset restores it", () => {
+    const m = cubeGrid(2);
+    const { meta, bin } = modelFiles(m);
+    const model = parseModel(meta, bin);
+    const heart = mod.newHeart(model, true);
+    heart.setCurve(255, model.defaultCurve);
+    heart.setParams({ maxContraction: 0, iterations: 5, dt: 0.01, damping: 1, cycle: 1, volumePreservation: true });
+    for (let i = 0; i < 5; i++) heart.step();
+    expect(heart.time()).toBeCloseTo(0.05, 12);
+    const x = heart.positions();
+    let drift = 0;
+    for (let i = 0; i < x.length; i++) drift = Math.max(drift, Math.abs(x[i] - m.positions[i]));
+    expect(drift).toBeLessThan(1e-9); // the rest shape is a fixed point, to f64 round-off
+    heart.setForce(26, [0, 0, 50]);
+    for (let i = 0; i < 5; i++) heart.step();
+    expect(heart.positions()[3 * 26 + 2]).toBeGreaterThan(1 + 1e-3);
+    heart.reset();
+    expect(heart.time()).toBe(0);
+    expect(heart.positions()[3 * 26 + 2]).toBe(1);
+    heart.dispose();
+  });
+
+  it("reports the core's error message for bad parameters", () => {
+    const m = cubeGrid(1);
+    const { meta, bin } = modelFiles(m);
+    const heart = mod.newHeart(parseModel(meta, bin), false);
+    expect(() => heart.setParams({ maxContraction: 0.3, iterations: 0, dt: 0.01, damping: 1, cycle: 1,
+      volumePreservation: true })).toThrowError(WasmError);
+    heart.dispose();
+  });
+});
