@@ -23,7 +23,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet "maturin>=1.5,<2,!=1.12.0" numpy scipy meshio matplotlib tqdm \
-		gmsh cardiac-geometries-core scikit-fem pyamg pytest hypothesis ruff mypy
+		gmsh cardiac-geometries-core scikit-fem pypardiso pytest hypothesis ruff mypy
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -29,6 +29,7 @@ __all__ = [
     "plot_cylinder_measures",
     "plot_rest_shapes",
     "rest_shapes_figure",
+    "shaded_triangles",
 ]
 
 MM3_PER_ML = 1000.0
@@ -103,7 +104,7 @@ def cylinder_measures_figure(series: Mapping[str, Mapping[str, npt.ArrayLike]],
     return fig
 
 
-def _shaded_triangles(points: np.ndarray, triangles: np.ndarray
+def shaded_triangles(points: np.ndarray, triangles: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Triangles projected to x–z, back to front for a viewer at −y, with a shade each."""
     tri = points[triangles]
@@ -153,7 +154,7 @@ def rest_shapes_figure(shapes: Mapping[str, tuple[npt.ArrayLike, npt.ArrayLike]]
     fig = new_figure(3.2 * len(checked), panel_height)
     axes = fig.subplots(1, len(checked), squeeze=False)
     for ax, (name, (pts, tris)) in zip(axes[0], checked.items(), strict=True):
-        polygons, shade = _shaded_triangles(pts, tris)
+        polygons, shade = shaded_triangles(pts, tris)
         faces = matplotlib.colormaps["Reds"](0.25 + 0.5 * shade)
         ax.add_collection(PolyCollection(list(polygons), facecolors=faces,
                                          edgecolors="0.3", linewidths=0.2))

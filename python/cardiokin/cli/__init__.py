@@ -9,11 +9,13 @@ from collections.abc import Sequence
 from cardiokin import __version__
 from cardiokin.cli import (
     bench,
+    compare,
     demo,
     ef_sweep,
     export_web,
     fibers,
     info,
+    land_benchmark,
     lv_cylinder,
     run,
     sheet,
@@ -23,7 +25,8 @@ from cardiokin.errors import CardiokinError
 
 COMMANDS = {"demo": demo, "run": run, "lv-cylinder": lv_cylinder, "sheet": sheet,
             "ef-sweep": ef_sweep, "info": info, "fibers": fibers, "bench": bench,
-            "view": view, "export-web": export_web}
+            "compare": compare, "view": view, "export-web": export_web,
+            "land-benchmark": land_benchmark}
 
 
 def build_parser() -> argparse.ArgumentParser:

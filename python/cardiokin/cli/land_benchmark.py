@@ -1,0 +1,38 @@
+"""`cardiokin land-benchmark`: the Land et al. 2015 cardiac-mechanics benchmark, problems 1–3."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from cardiokin.cli._common import positive_int, print_json
+from cardiokin.experiments.land_benchmark import run_land_benchmark
+
+HELP = ("solve a Land et al. 2015 benchmark problem with the physics solver and compare with "
+        "the published consensus")
+
+
+def add_parser(sub: Any, name: str) -> None:
+    p = sub.add_parser(name, help=HELP, description=HELP + " (1: beam, 2: passive inflation "
+                       "of the ellipsoid, 3: inflation and active contraction). Writes "
+                       "summary.json and deformed.vtu into --out.")
+    p.add_argument("--problem", type=int, choices=(1, 2, 3), required=True,
+                   help="benchmark problem")
+    p.add_argument("--refinement", type=positive_int, default=1, metavar="N",
+                   help="mesh refinement: beam 10N x 2N x 2N cells, ellipsoid mesh size 4/N mm "
+                   "(default 1)")
+    p.add_argument("--steps", type=positive_int, default=None,
+                   help="load steps (default: 5, 40, 40 for problems 1, 2, 3)")
+    p.add_argument("--curved", action="store_true",
+                   help="experimental: curved P2 boundary nodes on the true ellipsoid surfaces "
+                   "(default: straight-sided elements)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder (default out/land-benchmark-<problem>)")
+
+
+def run(args: argparse.Namespace) -> int:
+    out = args.out or f"out/land-benchmark-{args.problem}"
+    summary = run_land_benchmark(args.problem, args.refinement, out, steps=args.steps,
+                                 curved=args.curved)
+    print_json(summary)
+    return 0

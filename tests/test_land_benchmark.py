@@ -1,0 +1,43 @@
+"""The Land et al. 2015 benchmark on coarse meshes, and the `land-benchmark` command."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cardiokin.cli import main
+from cardiokin.experiments.land_benchmark import CONSENSUS, ellipsoid_fibers, land_setup
+
+
+def test_problem_1_coarse_beam_matches_the_consensus_and_writes_outputs(tmp_path):
+    out = tmp_path / "p1"
+    assert main(["land-benchmark", "--problem", "1", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert (out / "deformed.vtu").stat().st_size > 0
+    # Measured: the coarse beam (10 × 2 × 2 cells) gives 4.115 mm, 1.3 % below the consensus
+    # 4.17 mm, refinement 2 gives 4.151 mm (0.46 %; docs/physics.md): the gap is the coarse
+    # mesh's discretization error, which 2 % bounds.
+    assert summary["point_z_mm"] == pytest.approx(CONSENSUS[1]["point_z_mm"], rel=0.02)
+    assert summary["relative_error"]["point_z_mm"] < 0.02
+    assert summary["newton_iterations"]["total"] == sum(summary["newton_iterations"]["per_step"])
+    assert summary["dofs"] == 3 * summary["p2_nodes"] + summary["vertices"]
+
+
+def test_problem_3_fibres_follow_the_helix_rule():
+    points = np.array([[7.0, 0.0, 0.0], [8.5, 0.0, 0.0], [10.0, 0.0, 0.0]])
+    f = ellipsoid_fibers(points)
+    # At the equator (u = π/2): t = 0 → α = 90° (longitudinal, ±z); t = ½ → α = 0°
+    # (circumferential, ±y); t = 1 → α = −90°. Exact up to the bisection (2^-60).
+    np.testing.assert_allclose(np.abs(f), [[0, 0, 1], [0, 1, 0], [0, 0, 1]], atol=1e-9)
+
+
+def test_problem_2_apex_points_are_vertices_and_the_base_is_clamped():
+    setup = land_setup(2, 1)
+    points = setup.problem.mesh.points
+    np.testing.assert_allclose(points[setup.report["apex_endo_z_mm"]], [0, 0, -17], atol=1e-9)
+    np.testing.assert_allclose(points[setup.report["apex_epi_z_mm"]], [0, 0, -20], atol=1e-9)
+    fixed = setup.problem._fixed[: len(points)].all(axis=1)
+    # The base plane z = 5 (mm) and nothing else is clamped.
+    np.testing.assert_array_equal(fixed, np.isclose(points[:, 2], 5.0))
