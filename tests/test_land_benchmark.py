@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 
 from cardiokin.cli import main
-from cardiokin.experiments.land_benchmark import CONSENSUS, ellipsoid_fibers, land_setup
+from cardiokin.experiments.land_benchmark import (
+    CONSENSUS,
+    ellipsoid_fibers,
+    land_setup,
+    run_land_benchmark,
+)
 
 
 def test_problem_1_coarse_beam_matches_the_consensus_and_writes_outputs(tmp_path):
@@ -41,3 +46,30 @@ def test_problem_2_apex_points_are_vertices_and_the_base_is_clamped():
     fixed = setup.problem._fixed[: len(points)].all(axis=1)
     # The base plane z = 5 (mm) and nothing else is clamped.
     np.testing.assert_array_equal(fixed, np.isclose(points[:, 2], 5.0))
+
+
+
+def test_a_failed_solve_keeps_the_last_converged_step(tmp_path, monkeypatch):
+    """Newton converges on load step 1 of 2, then fails however the step is cut: the summary
+    of step 1 is written (status "failed") and the NewtonError names the step."""
+    from cardiokin.physics import NewtonError
+    from cardiokin.physics import problem as problem_module
+    from cardiokin.physics.newton import NewtonResult
+
+    real_newton = problem_module.newton
+    calls = {"n": 0}
+
+    def converge_once(system, x0, settings):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            return real_newton(system, x0, settings)
+        return NewtonResult(x0, False, 1, [1.0, 2.0], "forced failure")
+
+    monkeypatch.setattr(problem_module, "newton", converge_once)
+    with pytest.raises(NewtonError, match="step 2"):
+        run_land_benchmark(1, out_dir=tmp_path, steps=2)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "failed" and "forced failure" in summary["error"]
+    assert summary["load_steps"] == 1
+    # Half the pressure bends the beam up, by less than the full load's 4.17 mm.
+    assert 0.0 < summary["point_z_mm"] - 1.0 < CONSENSUS[1]["point_z_mm"] - 1.0

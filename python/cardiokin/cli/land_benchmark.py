@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from cardiokin.cli._common import positive_int, print_json
+from cardiokin.cli._common import ProgressBars, positive_int, print_json
 from cardiokin.experiments.land_benchmark import run_land_benchmark
 
 HELP = ("solve a Land et al. 2015 benchmark problem with the physics solver and compare with "
@@ -28,11 +28,12 @@ def add_parser(sub: Any, name: str) -> None:
                    "(default: straight-sided elements)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output folder (default out/land-benchmark-<problem>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
     out = args.out or f"out/land-benchmark-{args.problem}"
     summary = run_land_benchmark(args.problem, args.refinement, out, steps=args.steps,
-                                 curved=args.curved)
+                                 curved=args.curved, progress=ProgressBars(args.quiet))
     print_json(summary)
     return 0

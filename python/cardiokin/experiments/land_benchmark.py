@@ -28,12 +28,14 @@ from cardiokin.geometry.ellipsoids import LAND15, land_benchmark_ellipsoid
 from cardiokin.geometry.structured import boundary_triangles, hex_grid_tets
 from cardiokin.io.atomic import atomic_path, write_json
 from cardiokin.measures.volume import closed_cavity_volume
-from cardiokin.physics import Guccione, MechanicsProblem, MechanicsState
+from cardiokin.physics import Guccione, MechanicsProblem, MechanicsState, NewtonError
 
 __all__ = ["CONSENSUS", "LandSetup", "ellipsoid_fibers", "land_setup", "run_land_benchmark"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+#: (task, done, total), as the CLI progress bars take it.
+Progress = Callable[[str, int, int], None]
 
 #: Consensus values of the 11 codes (mm), as quoted in the benchmark.
 CONSENSUS: dict[int, dict[str, float]] = {
@@ -167,10 +169,13 @@ def _vertex_at(points: FloatArray, target: tuple[float, float, float]) -> int:
     return k
 
 
-def solve_setup(setup: LandSetup, steps: int | None = None) -> MechanicsState:
-    """Solves the problem with the default (or given) number of load steps."""
+def solve_setup(setup: LandSetup, steps: int | None = None,
+                progress: Progress | None = None) -> MechanicsState:
+    """Solves the problem with the default (or given) number of load steps; progress gets
+    ("load", percent of the load reached, 100)."""
+    report = None if progress is None else (lambda f: progress("load", round(100 * f), 100))
     return setup.problem.solve(pressure=setup.pressure, active_tension=setup.active_tension,
-                               steps=steps or DEFAULT_STEPS[setup.problem_id])
+                               steps=steps or DEFAULT_STEPS[setup.problem_id], progress=report)
 
 
 def summarize(setup: LandSetup, state: MechanicsState, refinement: int) -> dict[str, Any]:
@@ -200,20 +205,35 @@ def summarize(setup: LandSetup, state: MechanicsState, refinement: int) -> dict[
 
 
 def run_land_benchmark(problem_id: int, refinement: int = 1, out_dir: str | Path | None = None,
-                       steps: int | None = None, curved: bool = False) -> dict[str, Any]:
+                       steps: int | None = None, curved: bool = False,
+                       progress: Progress | None = None) -> dict[str, Any]:
     """Builds, solves and summarizes one problem; with out_dir writes summary.json and
-    deformed.vtu (vertex displacement and pressure field) there."""
+    deformed.vtu (vertex displacement and pressure field) there. If Newton fails, the last
+    converged load step is written (summary "status": "failed", with the error) before the
+    NewtonError propagates."""
     started = time.perf_counter()
     setup = land_setup(problem_id, refinement, curved)
-    state = solve_setup(setup, steps)
+    try:
+        state = solve_setup(setup, steps, progress)
+    except NewtonError as exc:
+        if out_dir is not None and exc.state is not None:
+            partial = summarize(setup, exc.state, refinement)
+            partial.update(status="failed", error=str(exc),
+                           total_time_s=time.perf_counter() - started)
+            _write(Path(out_dir), setup, exc.state, partial)
+        raise
     summary = summarize(setup, state, refinement)
+    summary["status"] = "converged"
     summary["total_time_s"] = time.perf_counter() - started
     if out_dir is not None:
-        folder = Path(out_dir)
-        write_deformed_vtu(folder / "deformed.vtu", setup.problem.mesh.points, setup.tets,
-                           state)
-        write_json(folder / "summary.json", summary)
+        _write(Path(out_dir), setup, state, summary)
     return summary
+
+
+def _write(folder: Path, setup: LandSetup, state: MechanicsState,
+           summary: dict[str, Any]) -> None:
+    write_deformed_vtu(folder / "deformed.vtu", setup.problem.mesh.points, setup.tets, state)
+    write_json(folder / "summary.json", summary)
 
 
 def write_deformed_vtu(path: Path, points: FloatArray, tets: IntArray,

@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -138,11 +138,12 @@ class MechanicsProblem:
     # -- solving --------------------------------------------------------------------------
     def solve(self, pressure: Mapping[str, float] | None = None, active_tension: float = 0.0,
               steps: int = 1, initial: MechanicsState | None = None,
-              max_halvings: int = 6) -> MechanicsState:
+              max_halvings: int = 6,
+              progress: Callable[[float], None] | None = None) -> MechanicsState:
         """Ramps the loads linearly from `initial`'s (or zero) to these over `steps` load steps
         and returns the converged state. A step that fails is halved (at most `max_halvings`
         times in all); then NewtonError, whose `.state` (and `self.last_state`) is the last
-        converged state."""
+        converged state. `progress(fraction)` is called after every converged load step."""
         started = time.perf_counter()
         target = self._loads(pressure, active_tension)
         if not (isinstance(steps, int) and steps >= 1):
@@ -167,6 +168,8 @@ class MechanicsProblem:
                 iterations.append(result.iterations)
                 histories.append(result.history)
                 fractions.append(trial)
+                if progress is not None:
+                    progress(trial)
                 continue
             if halvings >= max_halvings:
                 state = self._state(x, *_blend(begin, target, fraction))
