@@ -201,3 +201,21 @@ def test_inflated_thick_sphere_follows_the_closed_form_pressure_radius_relation(
     # Measured λ_a − 1.3: −0.0090 at this mesh size 0.25, −0.0036 at 0.15 (O(h²): the flat
     # facets of the inner surface); 0.012 bounds the coarse error, 0.3 is the stretch itself.
     assert np.abs(computed - stretch).max() < 0.012
+
+
+def test_analytic_fibres_are_evaluated_at_the_quadrature_points():
+    points, tets = _box((2.0, 1.0, 1.0), (2, 1, 1), jitter=0.1)
+
+    def helix(x: np.ndarray) -> np.ndarray:  # turns through 180° along x: not P1-representable
+        angle = np.pi * x[:, 0] / 2.0
+        return np.column_stack([np.zeros(len(x)), np.cos(angle), np.sin(angle)])
+
+    material = Guccione(C=2.0, bf=8.0, bt=2.0, bfs=4.0)
+    analytic = MechanicsProblem(points, tets, material, fibers=helix)
+    interpolated = MechanicsProblem(points, tets, material, fibers=helix(points))
+    xq = analytic.mesh.to_quadrature(points).reshape(-1, 3)
+    # The field itself at every quadrature point, to round-off.
+    np.testing.assert_allclose(analytic._f0.reshape(-1, 3), helix(xq), atol=1e-14)
+    np.testing.assert_allclose(analytic.fibers, helix(points), atol=1e-14)
+    # Interpolating the vertex fibres differs where the field bends between vertices.
+    assert np.abs(interpolated._f0.reshape(-1, 3) - helix(xq)).max() > 0.05

@@ -109,7 +109,7 @@ def _ellipsoid(problem_id: int, refinement: int, curved: bool) -> LandSetup:
             0.0, 10.0
     else:
         material, tension, load = Guccione(C=2.0, bf=8.0, bt=2.0, bfs=4.0), 60.0, 15.0
-        fibers = ellipsoid_fibers(points)
+        fibers = ellipsoid_fibers  # analytic: evaluated at the quadrature points
     # A pointwise volumetric penalty of 100 C keeps J ≈ 1 between the pressure nodes of the
     # coarse meshes; without it Newton stalls near 3 kPa in problem 2 (measured).
     problem = MechanicsProblem(points, tets, material, fibers=fibers, curved=curves,

@@ -28,6 +28,8 @@ __all__ = ["MechanicsProblem", "MechanicsState"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+#: An analytic fibre field: reference positions (k, 3) mm → unit fibres (k, 3).
+FiberField = Callable[[FloatArray], FloatArray]
 
 
 @dataclass
@@ -62,7 +64,10 @@ class MechanicsProblem:
     """Quasi-static hyperelastic mechanics on a tet mesh (mm, kPa).
 
     points (n, 3), tets (m, 4): the linear mesh; material: a `Material`; fibers: (n, 3) unit
-    fibre directions per vertex (or None for isotropic laws without active tension);
+    fibre directions per vertex (interpolated to the quadrature points), or a function of
+    reference positions (k, 3) → (k, 3) evaluated at the quadrature points themselves (an
+    analytic field, as the benchmark's, keeps what P1 interpolation across a coarse wall
+    loses), or None for isotropic laws without active tension;
     active_length_dependent: scale the active tension by the Zajac-type force–length factor;
     bulk_modulus: None for an incompressible material (J = 1 weakly), else κ (kPa) of the
     perturbed Lagrangian; volumetric_penalty: κ_J (kPa) adding κ_J/2 (J − 1)² pointwise (it
@@ -71,7 +76,8 @@ class MechanicsProblem:
     """
 
     def __init__(self, points: ArrayLike, tets: ArrayLike, material: Material,
-                 fibers: ArrayLike | None = None, active_length_dependent: bool = False,
+                 fibers: ArrayLike | FiberField | None = None,
+                 active_length_dependent: bool = False,
                  bulk_modulus: float | None = None,
                  curved: list[tuple[IntArray, Curve]] | None = None,
                  newton_settings: NewtonSettings | None = None,
@@ -85,10 +91,9 @@ class MechanicsProblem:
         if not (math.isfinite(volumetric_penalty) and volumetric_penalty >= 0):
             raise InputError(f"volumetric_penalty must be >= 0 (kPa), got {volumetric_penalty!r}")
         self.volumetric_penalty = float(volumetric_penalty)
-        self.fibers = None if fibers is None else _unit_fibers(fibers, self.mesh.n_vertices)
+        self.fibers, self._f0 = _fibers(self.mesh, fibers)
         if self.fibers is None and material.needs_fibers:
             raise InputError(f"{type(material).__name__} is anisotropic: fibers are required")
-        self._f0 = None if self.fibers is None else _quadrature_fibers(self.mesh, self.fibers)
         self.newton_settings = newton_settings or NewtonSettings()
         self._fixed = np.zeros((self.mesh.n_nodes, 3), dtype=bool)
         self._surfaces: dict[str, IntArray] = {}
@@ -338,6 +343,20 @@ def _unit_fibers(fibers: ArrayLike, n: int) -> FloatArray:
         raise InputError(f"fibers: vertex {int(np.argmax(bad))} has a zero or non-finite "
                          f"direction {f[np.argmax(bad)].tolist()}")
     return f / norm[:, None]
+
+
+def _fibers(mesh: P2Mesh, fibers: ArrayLike | FiberField | None
+            ) -> tuple[FloatArray | None, FloatArray | None]:
+    """(per-vertex fibres, fibres at the quadrature points (m, nq, 3))."""
+    if fibers is None:
+        return None, None
+    n = mesh.n_vertices
+    if not callable(fibers):
+        per_vertex = _unit_fibers(fibers, n)
+        return per_vertex, _quadrature_fibers(mesh, per_vertex)
+    per_vertex = _unit_fibers(fibers(mesh.points), n)
+    xq = mesh.to_quadrature(mesh.points).reshape(-1, 3)         # reference positions
+    return per_vertex, _unit_fibers(fibers(xq), len(xq)).reshape(len(mesh.tets), -1, 3)
 
 
 def _quadrature_fibers(mesh: P2Mesh, fibers: FloatArray) -> FloatArray:
