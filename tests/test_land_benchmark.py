@@ -73,3 +73,24 @@ def test_a_failed_solve_keeps_the_last_converged_step(tmp_path, monkeypatch):
     assert summary["load_steps"] == 1
     # Half the pressure bends the beam up, by less than the full load's 4.17 mm.
     assert 0.0 < summary["point_z_mm"] - 1.0 < CONSENSUS[1]["point_z_mm"] - 1.0
+
+
+# Screening meshes of the ellipsoid, 8 mm (one element through the 3 mm wall), for the test
+# suite; docs/physics.md has the refinement study that reaches the consensus.
+@pytest.mark.parametrize(("problem", "steps", "tolerance"), [
+    # Measured at 8 mm: 2.2 % (endo) and 2.0 % (epi) off; 4 mm: 0.8 / 0.6 %; 2 mm: 0.14 /
+    # 0.11 %. 3 % bounds the screening mesh's discretization error.
+    (2, 20, {"apex_endo_z_mm": 0.03, "apex_epi_z_mm": 0.03}),
+    # Measured at 8 mm: 2.9 % and 9.0 % (the fibres turn 180° across one element); 4 mm:
+    # 2.8 / 1.2 %; 2 mm: 1.0 / 0.4 %.
+    (3, 10, {"apex_endo_z_mm": 0.04, "apex_epi_z_mm": 0.10}),
+])
+def test_screening_ellipsoid_approaches_the_consensus(problem, steps, tolerance):
+    from cardiokin.experiments.land_benchmark import solve_setup, summarize
+
+    setup = land_setup(problem, mesh_size=8.0)
+    summary = summarize(setup, solve_setup(setup, steps), refinement=0)
+    for key, rel in tolerance.items():
+        assert summary[key] == pytest.approx(CONSENSUS[problem][key], rel=rel)
+    if problem == 2:  # passive: the endocardial pressure can only inflate the cavity
+        assert summary["cavity_volume_ml"] > summary["reference_cavity_volume_ml"]

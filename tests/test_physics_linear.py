@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
 
 from cardiokin.physics import linear
 
@@ -42,3 +43,18 @@ def test_unknown_backend_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv(linear.BACKEND_VARIABLE, "umfpack")
     with pytest.raises(ValueError, match="superlu"):
         linear.backend()
+
+
+def test_a_replaced_pardiso_factorization_refuses_to_solve(monkeypatch: pytest.MonkeyPatch
+                                                            ) -> None:
+    if linear._pardiso() is None:
+        pytest.skip("pypardiso is not installed (optional: cardiokin[fast-solve])")
+    monkeypatch.setenv(linear.BACKEND_VARIABLE, "pardiso")
+    a, b = _system()
+    first = linear.factorize(a)
+    second = linear.factorize(2.0 * a)
+    # Solutions of a and 2a: well conditioned, so round-off only.
+    np.testing.assert_allclose(second.solve(b), 0.5 * np.asarray(spsolve(a, b)), rtol=1e-10)
+    with pytest.raises(RuntimeError, match="replaced"):
+        first.solve(b)
+

@@ -65,9 +65,11 @@ class LandSetup:
     tets: IntArray
 
 
-def land_setup(problem_id: int, refinement: int = 1, curved: bool = False) -> LandSetup:
+def land_setup(problem_id: int, refinement: int = 1, curved: bool = False,
+               mesh_size: float | None = None) -> LandSetup:
     """Mesh, material, boundary conditions and loads of problem 1, 2 or 3. Refinement N:
-    beam 10N × 2N × 2N hexahedra (5 tets each); ellipsoid mesh size 4/N mm. curved: put the
+    beam 10N × 2N × 2N hexahedra (5 tets each); ellipsoid mesh size 4/N mm, or `mesh_size`
+    (mm) where given (the tests' screening meshes are coarser than N = 1). curved: put the
     ellipsoid's P2 edge nodes on the true endo- and epicardium (experimental: on the coarse
     mesh its Newton iterations stall near 2 kPa, see docs/physics.md)."""
     if problem_id not in CONSENSUS:
@@ -76,7 +78,9 @@ def land_setup(problem_id: int, refinement: int = 1, curved: bool = False) -> La
         raise InputError(f"refinement must be a whole number >= 1, got {refinement!r}")
     if problem_id == 1:
         return _beam(refinement)
-    return _ellipsoid(problem_id, refinement, curved)
+    if mesh_size is not None and not (np.isfinite(mesh_size) and mesh_size > 0):
+        raise InputError(f"mesh_size must be a positive length in mm, got {mesh_size!r}")
+    return _ellipsoid(problem_id, mesh_size or ELLIPSOID_MESH_SIZE / refinement, curved)
 
 
 def _beam(refinement: int) -> LandSetup:
@@ -96,8 +100,8 @@ def _beam(refinement: int) -> LandSetup:
                      {"point_z_mm": _vertex_at(points, (10.0, 0.5, 1.0))}, None, tets)
 
 
-def _ellipsoid(problem_id: int, refinement: int, curved: bool) -> LandSetup:
-    model = land_benchmark_ellipsoid(mesh_size=ELLIPSOID_MESH_SIZE / refinement)
+def _ellipsoid(problem_id: int, mesh_size: float, curved: bool) -> LandSetup:
+    model = land_benchmark_ellipsoid(mesh_size=mesh_size)
     points, tets = model.points, model.tets
     endo, epi = model.surfaces["lv_endocardium"], model.surfaces["epicardium"]
     curves = None

@@ -12,7 +12,6 @@ that does not converge (a NewtonError with its history) rather than at once.
 from __future__ import annotations
 
 import os
-import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -39,6 +38,36 @@ class Factorization:
         return np.asarray(self._solve(np.ascontiguousarray(b)), dtype=np.float64)
 
 
+class _Pardiso:
+    """One PARDISO solver for the process: creating one looks the MKL library up on disk
+    (0.28 s each, measured), more than a factorization of a small system. It holds one
+    factorization at a time; an older Factorization refuses to solve once replaced."""
+
+    def __init__(self, module: Any) -> None:
+        self._solver = module.PyPardisoSolver()
+        self._generation = 0
+
+    def factorize(self, matrix: sp.spmatrix) -> Factorization:
+        csr = sp.csr_matrix(matrix)
+        self._solver.free_memory(everything=True)
+        try:
+            self._solver.factorize(csr)
+        except Exception as exc:  # PyPardisoError: a zero pivot, as SuperLU's RuntimeError
+            raise RuntimeError(f"PARDISO: {exc}") from exc
+        self._generation += 1
+        generation = self._generation
+
+        def solve(b: FloatArray) -> Any:
+            if generation != self._generation:
+                raise RuntimeError("this PARDISO factorization was replaced by a newer one")
+            return self._solver.solve(csr, b)
+
+        return Factorization(solve)
+
+
+_PARDISO: list[_Pardiso] = []
+
+
 def _pardiso() -> Any | None:
     try:
         import pypardiso
@@ -58,18 +87,10 @@ def backend() -> str:
 
 
 def factorize(matrix: sp.spmatrix) -> Factorization:
-    """LU of a square sparse matrix; RuntimeError if it is singular (as SuperLU says)."""
+    """LU of a square sparse matrix; RuntimeError if it is singular (as SuperLU says). With
+    PARDISO the previous Factorization is released (Newton needs one at a time)."""
     if backend() == "pardiso":
-        pypardiso = _pardiso()
-        assert pypardiso is not None
-        csr = sp.csr_matrix(matrix)
-        solver = pypardiso.PyPardisoSolver()
-        try:
-            solver.factorize(csr)
-        except Exception as exc:  # PyPardisoError: a zero pivot, as SuperLU's RuntimeError
-            raise RuntimeError(f"PARDISO: {exc}") from exc
-        factorization = Factorization(lambda b: solver.solve(csr, b))
-        # PARDISO keeps its factors outside Python: free them with the object.
-        weakref.finalize(factorization, solver.free_memory, True)
-        return factorization
+        if not _PARDISO:
+            _PARDISO.append(_Pardiso(_pardiso()))
+        return _PARDISO[0].factorize(matrix)
     return Factorization(splu(sp.csc_matrix(matrix)).solve)
