@@ -126,7 +126,8 @@ def test_an_imported_lv_beats_through_a_scenario(tmp_path: Path) -> None:
 def test_demo_command_end_to_end(tmp_path: Path, cache: Path,
                                  capsys: pytest.CaptureFixture[str]) -> None:
     # One beat (the default runs until steady, three on model B): the option reaches the run.
-    assert main(["demo", "--beats", "1", "--out", str(tmp_path), "--cache", str(cache),
+    assert main(["demo", "--model", "idealized", "--beats", "1", "--out", str(tmp_path),
+                 "--cache", str(cache),
                  "--quiet"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed == json.loads((tmp_path / "summary.json").read_text())

@@ -15,7 +15,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "python" / "cardiokin"
 LAYERS: list[dict[str, tuple[str, ...]]] = [
     {"foundation": ("cardiokin._core", "cardiokin._version", "cardiokin.errors", "cardiokin.labels",
                     "cardiokin.params", "cardiokin.checks", "cardiokin.limits",
-                    "cardiokin.signals", "cardiokin.documents")},
+                    "cardiokin.signals", "cardiokin.documents", "cardiokin.data")},
     {"mesh primitives": ("cardiokin.mesh", "cardiokin.axes"),
      "curves": ("cardiokin.curves",)},
     {"model": ("cardiokin.model",)},
@@ -28,6 +28,7 @@ LAYERS: list[dict[str, tuple[str, ...]]] = [
      "physics": ("cardiokin.physics",)},
     {"io": ("cardiokin.io",),
      "measures": ("cardiokin.measures",)},
+    {"anatomy": ("cardiokin.geometry.anatomy",)},
     {"assembly": ("cardiokin.assembly",),
      "figures": ("cardiokin.figures",),
      "bench": ("cardiokin.bench",)},

@@ -34,11 +34,12 @@ __all__ = ["build_model", "build_timing", "demo_scenario"]
 
 
 def demo_scenario(out_dir: str | Path = "out/demo", pericardium: bool = True,
-                  beats: int = 0) -> Scenario:
-    """The main job: the four-chamber heart, model B, rule fibres, default timing, held by
-    its pericardium (unless `pericardium` is False), until steady (or `beats` beats;
-    validated like a scenario's `[solver] beats`)."""
-    return parse_scenario({"model": {"builtin": "four-chamber", "resolution": "B"},
+                  beats: int = 0, builtin: str = "four-chamber",
+                  resolution: str = "B") -> Scenario:
+    """The main job: a built-in four-chamber heart (idealized "four-chamber" or "anatomical"),
+    model B, rule fibres, default timing, held by its pericardium (unless `pericardium` is
+    False), until steady (or `beats` beats; validated like a scenario's `[solver] beats`)."""
+    return parse_scenario({"model": {"builtin": builtin, "resolution": resolution},
                            "boundary": {"pericardium": pericardium},
                            "solver": {"beats": beats}, "output": {"dir": str(out_dir)}})
 
@@ -76,6 +77,10 @@ def _geometry(s: Scenario) -> Model:
         from cardiokin.geometry.heart import heart_models
 
         return heart_models((m.resolution,))[m.resolution]
+    if m.builtin == "anatomical":
+        from cardiokin.geometry.anatomy import anatomical_heart
+
+        return anatomical_heart(m.resolution)
     if m.builtin == "lv-cylinder":
         from cardiokin.geometry import lv_cylinder
 

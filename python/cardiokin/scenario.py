@@ -9,7 +9,7 @@ allowed. Relative paths are resolved against the scenario file's folder.
 Example::
 
     [model]
-    builtin = "four-chamber"      # or: file = "heart.vtu"
+    builtin = "four-chamber"      # or "anatomical" (a real heart), or: file = "heart.vtu"
     resolution = "B"
 
     [fibers]
@@ -64,7 +64,7 @@ from cardiokin.params import (
 )
 from cardiokin.scenario_overrides import apply_overrides
 
-BUILTIN_MODELS = ("four-chamber", "lv-cylinder", "lv-ellipsoid", "biv-ellipsoid")
+BUILTIN_MODELS = ("four-chamber", "anatomical", "lv-cylinder", "lv-ellipsoid", "biv-ellipsoid")
 RESOLUTIONS = ("A", "B", "C")
 FIBER_METHODS = ("rule", "strokes", "file", "model", "circumferential")
 ACTIVATION_METHODS = ("none", "file", "pacing")
