@@ -60,9 +60,14 @@ web-app: $(WEB_APP)
 
 build: $(CORE) $(WEB_APP)
 
-# The demo builds the viewer too, so that `cardiokin view` works right after it.
+# The demo builds the viewer too, so that `cardiokin view` works right after it. It beats
+# the anatomical heart when its template can be had: $CARDIOKIN_HEART_DATA, else the copy in
+# the shared data beside the clone (what the tests use), else the download cache or the
+# pinned download; offline with none of them, the idealized heart (docs/anatomy.md).
+HEART_DATA := $(abspath $(wildcard ../shared/data/heart-meshes/heartdeformnets-wholeheart))
 demo: build
-	$(BIN)/cardiokin demo --out out/demo
+	$(if $(HEART_DATA),CARDIOKIN_HEART_DATA="$${CARDIOKIN_HEART_DATA:-$(HEART_DATA)}") \
+	  $(BIN)/cardiokin demo --out out/demo
 
 view: build
 	$(BIN)/cardiokin view

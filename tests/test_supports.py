@@ -297,8 +297,8 @@ def test_demo_without_pericardium_floats(tmp_path: Path) -> None:
     from cardiokin.cli import main
 
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--cache", str(tmp_path / "cache"), "--quiet",
-                 "--no-pericardium"]) == 0
+    assert main(["demo", "--model", "idealized", "--beats", "1", "--out", str(out),
+                 "--cache", str(tmp_path / "cache"), "--quiet", "--no-pericardium"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["boundary"] == {"pericardium": False, "sliding_vertices": 0,
                                    "anchored_vertices": 0}
