@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from cardiokin.errors import InputError
-from cardiokin.fit import FitSettings, fit_motion
+from cardiokin.fit import FitSettings, ParameterChoice, build_problem, fit_motion, simulate
 from cardiokin.geometry import lv_cylinder
 from cardiokin.io.observed import read_obj_frames
+from cardiokin.scenario import load_scenario
 from cardiokin.simulation import Simulation
 from cardiokin.sweep import ClusterSettings
 
@@ -74,6 +75,8 @@ def test_synthetic_beat_is_recovered(tmp_path: Path) -> None:
     for name, residual in summary["residual_mm"].items():
         assert residual["mean"] < summary["baseline_residual_mm"][name]["mean"], name
     assert set(summary["chambers"]) == {"LV", "RV"}
+    fitted = load_scenario(tmp_path / "fit" / "fitted.toml")
+    assert fitted.contraction.amc == {c: result.parameters[f"amc.{c}"] for c in ("LV", "RV")}
     assert abs(summary["chambers"]["LV"]["ef_simulated"]
                - summary["chambers"]["LV"]["ef_observed"]) < 0.03  # noise on the volumes
     # Resuming from the log: its beats count, the search restarts at their best (one new
@@ -106,3 +109,64 @@ def test_fit_command_names_bad_input(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert main(["fit", str(tmp_path / "nothing"), "--out", str(tmp_path / "out")]) == 2
     assert "not a folder of surface frames" in capsys.readouterr().err
     assert main(["fit", str(tmp_path), "--max-beats", "0"]) == 2  # argparse: not positive
+
+
+def test_fitted_scenario_replays_the_fit(tmp_path: Path) -> None:
+    """`cardiokin run` of the fitted scenario beats the fit's beat: the same [contraction]
+    code path (cardiokin.regional), per RV region and with shifted peaks too."""
+    from cardiokin.experiments.heart_beat import run_heart
+    from cardiokin.fit.outputs import fitted_scenario
+    from cardiokin.io.toml_file import write_toml
+
+    example = _example()
+    example.synthetic_observation(tmp_path / "observed", example.TRUTH, frames=10)
+    observed = read_obj_frames(tmp_path / "observed", example.CYCLE_S)
+    problem = build_problem(observed, choice=ParameterChoice(rv_regions=True, peaks=True))
+    values = {"amc.LV": 0.35, "amc.RV.inflow": 0.4, "amc.RV.apex": 0.5,
+              "amc.RV.outflow": 0.45, "onset.LV": 0.03, "onset.RV": 0.01, "peak.LV": 0.02,
+              "peak.RV": -0.02}
+    beat = simulate(problem, [values[n] for n in problem.names])
+    path = write_toml(tmp_path / "fitted.toml", fitted_scenario(problem, values))
+    run_heart(load_scenario(path, {"output.figures": False}))
+    rows = np.loadtxt(tmp_path / "replay" / "volumes.csv", delimiter=",", skiprows=1)
+    steps = observed.times / 0.01  # the default dt
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)  # frames on solver frames
+    for column, chamber in enumerate(("LV", "RV"), start=1):
+        replayed = np.interp(observed.times, rows[:, 0], rows[:, column])
+        # The same computation at the solver's frames (the frame times are multiples of
+        # dt): only the CSV's printing and the interpolation weights' round-off remain.
+        np.testing.assert_allclose(replayed, beat.volumes_ml[chamber], rtol=1e-9)
+    assert not np.allclose(beat.volumes_ml["LV"], beat.volumes_ml["LV"][0])  # it beats
+
+
+def test_peak_shift_moves_only_the_peak() -> None:
+    from cardiokin.regional import shift_peak
+    from cardiokin.timing import ventricular_curve
+
+    curve = ventricular_curve()
+    moved = shift_peak(curve, 0.05)
+    top = int(np.argmax(curve.values))
+    # Exact knot arithmetic: the onset knot (last zero before the peak) and the end stay,
+    # the peak moves by the shift (round-off of one subtraction).
+    assert moved.phases[top] == pytest.approx(curve.phases[top] + 0.05, abs=1e-12)
+    np.testing.assert_array_equal(moved.phases[:2], curve.phases[:2])
+    assert moved.phases[-1] == curve.phases[-1]
+    np.testing.assert_array_equal(moved.values, curve.values)
+    with pytest.raises(InputError, match="outside its onset"):
+        shift_peak(curve, -0.5)
+
+
+def test_contraction_section_is_checked() -> None:
+    from cardiokin.scenario import parse_scenario
+
+    model = {"builtin": "biv-ellipsoid"}
+    for contraction, message in (({"amc": {"LA": 0.3}}, "contraction.amc: unknown key 'LA'"),
+                                 ({"amc": {"LV": 1.0}}, r"contraction.amc.LV must be in \[0, 1\)"),
+                                 ({"segments": {"18": 0.3}}, "unknown key '18'"),
+                                 ({"rv_regions": {"apex": "x"}}, "rv_regions.apex must be"),
+                                 ({"onset": {"RV": 2.0}}, "within a cycle"),
+                                 ({"peak": 0.1}, "contraction.peak must be a table")):
+        with pytest.raises(InputError, match=message):
+            parse_scenario({"model": model, "contraction": contraction})
+    with pytest.raises(InputError, match="timing.start must be one of"):
+        parse_scenario({"model": model, "timing": {"start": "systole"}})

@@ -28,7 +28,7 @@ LAYERS: list[dict[str, tuple[str, ...]]] = [
      "physics": ("cardiokin.physics",)},
     {"io": ("cardiokin.io",),
      "measures": ("cardiokin.measures",)},
-    {"assembly": ("cardiokin.assembly",),
+    {"assembly": ("cardiokin.assembly", "cardiokin.regional"),
      "figures": ("cardiokin.figures",),
      "bench": ("cardiokin.bench",)},
     {"experiments": ("cardiokin.experiments", "cardiokin.sweep", "cardiokin.fit"),

@@ -26,6 +26,7 @@ from cardiokin.io.cache import cached_model
 from cardiokin.labels import HEART_LABEL_NAMES
 from cardiokin.landmarks import with_landmarks, with_ventricle_labels
 from cardiokin.model import Model
+from cardiokin.regional import RegionalContraction
 from cardiokin.scenario import Scenario, parse_scenario
 from cardiokin.supports import Supports
 from cardiokin.timing import Timing, default_timing
@@ -148,7 +149,20 @@ def _replace(model: Model, fibers: np.ndarray, extra: dict[str, np.ndarray]) -> 
 
 # -- timing ---------------------------------------------------------------------------
 def build_timing(model: Model, s: Scenario) -> tuple[Timing, dict[str, Any], np.ndarray]:
-    """The timing, the Simulation keyword arguments it gives, and the activation map (s)."""
+    """The timing, the Simulation keyword arguments it gives (with `timing.start` and the
+    regional `[contraction]` applied, `cardiokin.regional`), and the activation map (s)."""
+    timing, kwargs, tau = _label_timing(model, s)
+    if s.timing.start == "end-diastole":  # every delay less t1: the ventricles start at 0
+        delay = kwargs.get("activation_delay", np.zeros(model.n_vertices))
+        kwargs["activation_delay"] = np.asarray(delay, dtype=np.float64) - timing.t1
+    if not s.contraction.is_empty():
+        kwargs = RegionalContraction.of(model).simulation_kwargs(
+            kwargs, s.solver.max_contraction, s.contraction, timing.cycle)
+    return timing, kwargs, tau
+
+
+def _label_timing(model: Model, s: Scenario) -> tuple[Timing, dict[str, Any], np.ndarray]:
+    """The timing of the labels and the activation: curves, exclusions, delays."""
     timing = default_timing(s.timing.cycle)
     curves = dict(timing.curves)
     for name, path in s.timing.curves.items():

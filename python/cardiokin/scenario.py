@@ -21,6 +21,16 @@ Example::
     cycle = 1.1                   # s; per-label curves: [timing.curves] LV = "lv.csv"
     follow_curve = true           # lead the curves by the lag, ES on the curve's peak
 
+    start = "cycle"               # t = 0: the cycle's start; "end-diastole": the
+                                  # ventricles' onset (t1), as a fit's beat
+
+    [contraction]                 # per region (cardiokin.regional), over solver's A^mc
+    amc = { LV = 0.4, RV = 0.45 } # A^mc of a ventricle's tissue (LV: labels LV, septum)
+    segments = { 3 = 0.35 }       # A^mc of LV AHA segments 1-17
+    rv_regions = { apex = 0.5 }   # A^mc of RV regions inflow | apex | outflow
+    onset = { LV = 0.02 }         # s: the ventricle's contraction starts this much later
+    peak = { RV = -0.03 }         # s: its curve's peak moves this much later
+
     [activation]
     method = "none"               # none | file | pacing
 
@@ -68,6 +78,12 @@ BUILTIN_MODELS = ("four-chamber", "lv-cylinder", "lv-ellipsoid", "biv-ellipsoid"
 RESOLUTIONS = ("A", "B", "C")
 FIBER_METHODS = ("rule", "strokes", "file", "model", "circumferential")
 ACTIVATION_METHODS = ("none", "file", "pacing")
+TIMING_STARTS = ("cycle", "end-diastole")
+VENTRICLES = ("LV", "RV")
+#: The RV's regions (cardiokin.regional): from the base, inflow (inferior) and outflow
+#: (anterior); the apical third.
+RV_REGIONS = ("inflow", "apex", "outflow")
+N_AHA_SEGMENTS = 17
 
 
 @dataclass
@@ -101,6 +117,24 @@ class TimingSpec:
     #: Run the curves earlier by the lag of the previous beat, so the ES falls on the
     #: curve's peak (cardiokin.experiments.beats; docs/lag.md).
     follow_curve: bool = True
+    #: Time 0 of the run: "cycle" (the atria's onset t0) or "end-diastole" (the ventricles'
+    #: onset t1: every activation delay less t1, as the beat a fit simulates).
+    start: str = "cycle"
+
+
+@dataclass
+class ContractionSpec:
+    """[contraction]: per-region A^mc and per-ventricle timing (cardiokin.regional); keys
+    are ventricles (amc, onset, peak), AHA segments "1"-"17" (segments) or RV regions."""
+
+    amc: dict[str, float] = field(default_factory=dict)
+    segments: dict[str, float] = field(default_factory=dict)
+    rv_regions: dict[str, float] = field(default_factory=dict)
+    onset: dict[str, float] = field(default_factory=dict)
+    peak: dict[str, float] = field(default_factory=dict)
+
+    def is_empty(self) -> bool:
+        return not any(vars(self).values())
 
 
 @dataclass
@@ -160,12 +194,13 @@ class Scenario:
     solver: SolverSpec
     output: OutputSpec
     boundary: BoundarySpec = field(default_factory=BoundarySpec)
+    contraction: ContractionSpec = field(default_factory=ContractionSpec)
     source: Path | None = None
 
 
 SECTIONS = {"model": ModelSpec, "fibers": FiberSpec, "timing": TimingSpec,
-            "activation": ActivationSpec, "solver": SolverSpec, "boundary": BoundarySpec,
-            "output": OutputSpec}
+            "contraction": ContractionSpec, "activation": ActivationSpec,
+            "solver": SolverSpec, "boundary": BoundarySpec, "output": OutputSpec}
 #: Keys whose default None stands for "decided by the model", given as true or false.
 OPTIONAL_BOOLS = ("boundary.pericardium",)
 
@@ -293,6 +328,8 @@ def _check(s: Scenario) -> None:
         raise InputError("fibers.method = 'strokes' needs fibers.strokes = PATH")
     if s.fibers.method == "file" and s.fibers.file is None:
         raise InputError("fibers.method = 'file' needs fibers.file = PATH")
+    _one_of("timing.start", s.timing.start, TIMING_STARTS)
+    _check_contraction(s.contraction, s.timing.cycle)
     _one_of("activation.method", s.activation.method, ACTIVATION_METHODS)
     if s.activation.method == "file" and s.activation.file is None:
         raise InputError("activation.method = 'file' needs activation.file = PATH")
@@ -330,6 +367,24 @@ def _check_numbers(s: Scenario) -> None:
     whole("output.every", s.output.every, 1)
     for key in ("stiffness", "anchor_stiffness"):
         real(f"boundary.{key}", getattr(s.boundary, key), 0.0, 1.0, "in [0, 1] (per frame)")
+
+
+def _check_contraction(c: ContractionSpec, cycle: float) -> None:
+    """Known region keys; A^mc in [0, 1) like solver.max_contraction; times within a cycle."""
+    segments = tuple(str(k) for k in range(1, N_AHA_SEGMENTS + 1))
+    for name, keys in (("amc", VENTRICLES), ("segments", segments),
+                       ("rv_regions", RV_REGIONS), ("onset", VENTRICLES),
+                       ("peak", VENTRICLES)):
+        table = getattr(c, name)
+        _no_unknown(f"contraction.{name}", table, keys)
+        is_time = name in ("onset", "peak")
+        allowed = f"in (-{cycle}, {cycle}) s (within a cycle)" if is_time else "in [0, 1)"
+        for key, value in table.items():
+            where = f"contraction.{name}.{key}"
+            x = real(where, value, allowed=allowed)
+            if not (abs(x) < cycle if is_time else 0.0 <= x < 1.0):
+                raise InputError(f"{where} must be {allowed}, got {x}")
+            table[key] = x
 
 
 def _positive(key: str, value: float) -> float:

@@ -33,6 +33,7 @@ from cardiokin.fit.objective import (
 )
 from cardiokin.fit.problem import (
     BeatProblem,
+    ParameterChoice,
     SimulatedBeat,
     build_problem,
     observed_volumes_ml,
@@ -51,10 +52,9 @@ DEFAULT_MAX_BEATS = 400
 
 @dataclass(frozen=True)
 class FitSettings:
-    """`segments`: A^mc per AHA segment; `onsets`: fit each chamber's onset too."""
+    """`parameters`: which parameters besides A^mc per ventricle (`ParameterChoice`)."""
 
-    segments: bool = False
-    onsets: bool = True
+    parameters: ParameterChoice = field(default_factory=ParameterChoice)
     max_beats: int = DEFAULT_MAX_BEATS
     tolerance: float = 1e-4
     volume_weight: float = VOLUME_WEIGHT
@@ -147,14 +147,16 @@ def read_log(log: Path, names: Sequence[str]) -> tuple[int, FloatArray | None]:
 
 def fit_motion(observed: ObservedMotion, base: dict[str, Any] | None = None,
                settings: FitSettings | None = None, log: Path | None = None,
-               folder: Path = Path("."), cache_dir: Path | None = None) -> FitResult:
+               folder: Path = Path("."), cache_dir: Path | None = None,
+               ed_folder: Path | None = None) -> FitResult:
     """Fits the beat of scenario table `base` (model replaced by the observed end-diastolic
-    frame; relative paths from `folder`) to `observed`; logs every beat to `log` and resumes
-    from it (module doc)."""
+    frame, written into `ed_folder` where its files are no surface files; relative paths
+    from `folder`) to `observed`; logs every beat to `log` and resumes from it (module
+    doc)."""
     s = settings or FitSettings()
     s.check()
-    problem = build_problem(observed, base, segments=s.segments, onsets=s.onsets,
-                            folder=folder, cache_dir=cache_dir)
+    problem = build_problem(observed, base, choice=s.parameters, folder=folder,
+                            cache_dir=cache_dir, ed_folder=ed_folder)
     problem = replace(problem, scenario=with_threads(problem.scenario, s.cluster.run_threads()))
     objective = Objective(observed.vertices, observed_volumes_ml(problem, observed),
                           segment_pairs(problem), s.volume_weight, s.smoothness_weight)

@@ -6,9 +6,11 @@ Three blocks, each scaled so that its sum of squares is a mean in mm²:
   vertices correspond), over √(frames × vertices);
 - volumes: per chamber and frame, `volume_weight` × ΔV / V_ED^(2/3), a length (the mean
   normal displacement of a sphere's wall that changes its volume by ΔV, about), over
-  √frames;
-- smoothness: `smoothness_weight` × (a_i − a_j) (mm per unit A^mc) for every pair of AHA
-  segments that share a tet, over √pairs.
+  √frames; the simulated curve is scaled to the observed end-diastolic volume (the model
+  of a volume-only fit has its own; a model of the observed surfaces has the same);
+- smoothness: `smoothness_weight` × (a_i − a_j) (mm per unit A^mc) for every pair of
+  neighbouring regions of one ventricle (AHA segments, RV regions) that share a tet, over
+  √pairs.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cardiokin.fit.problem import BeatProblem, SimulatedBeat
+from cardiokin.regional import parameter_key
 
 __all__ = ["SMOOTHNESS_WEIGHT_MM", "VOLUME_WEIGHT", "Objective", "SurfaceResiduals"]
 
@@ -68,17 +71,25 @@ class Objective:
         return np.concatenate(blocks)
 
     def _surface_block(self, beat: SimulatedBeat) -> FloatArray:
+        if not self.observed:
+            return np.zeros(0)
         diffs = [(beat.surfaces[k] - v).ravel() for k, v in self.observed.items()]
         vertices = sum(v.shape[0] * v.shape[1] for v in self.observed.values())
         return np.concatenate(diffs) / np.sqrt(vertices)
 
     def _volume_block(self, beat: SimulatedBeat) -> FloatArray:
         out = []
+        simulated = self.scaled_volumes(beat)
         for chamber, seen in self.observed_volumes_ml.items():
             scale = (_MM3_PER_ML * seen[0]) ** (2.0 / 3.0)
-            delta = _MM3_PER_ML * (beat.volumes_ml[chamber] - seen)
+            delta = _MM3_PER_ML * (simulated[chamber] - seen)
             out.append(self.volume_weight * delta / scale / np.sqrt(len(seen)))
         return np.concatenate(out) if out else np.zeros(0)
+
+    def scaled_volumes(self, beat: SimulatedBeat) -> dict[str, FloatArray]:
+        """The beat's volume curves (mL) scaled to the observed end-diastolic volumes."""
+        return {c: beat.volumes_ml[c] * (seen[0] / beat.volumes_ml[c][0])
+                for c, seen in self.observed_volumes_ml.items()}
 
     def distances(self, beat: SimulatedBeat) -> SurfaceResiduals:
         return SurfaceResiduals({k: np.linalg.norm(beat.surfaces[k] - v, axis=2)
@@ -86,16 +97,19 @@ class Objective:
 
 
 def segment_pairs(problem: BeatProblem) -> IntArray:
-    """Parameter columns (i, j) of AHA segments whose tissue shares a tet."""
-    column = {int(n.split(".")[2]): i for i, n in enumerate(problem.names)
-              if n.startswith("amc.LV.")}
-    if not column:
-        return np.zeros((0, 2), dtype=np.int64)
-    seg = problem.segment[problem.model.tets]
+    """Parameter columns (i, j) of neighbouring regions of one ventricle (AHA segments, or
+    RV regions) whose tissue shares a tet."""
     pairs = set()
-    for a in range(4):
-        for b in range(a + 1, 4):
-            both = (seg[:, a] > 0) & (seg[:, b] > 0) & (seg[:, a] != seg[:, b])
-            for p, q in np.unique(np.sort(seg[both][:, [a, b]], axis=1), axis=0):
-                pairs.add((column[int(p)], column[int(q)]))
+    for table in ("segments", "rv_regions"):
+        column = np.full(problem.model.n_vertices, -1, dtype=np.int64)
+        for i, name in enumerate(problem.names):
+            kind, key = parameter_key(name)
+            if kind == table:
+                column[problem.regions.rows(kind, key)] = i
+        col = column[problem.model.tets]
+        for a in range(4):
+            for b in range(a + 1, 4):
+                both = (col[:, a] >= 0) & (col[:, b] >= 0) & (col[:, a] != col[:, b])
+                for p, q in np.unique(np.sort(col[both][:, [a, b]], axis=1), axis=0):
+                    pairs.add((int(p), int(q)))
     return np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)

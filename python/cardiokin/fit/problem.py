@@ -1,15 +1,20 @@
 """The fit's forward problem: the model of the end-diastolic frame, the parameters, one beat.
 
 The model is the observed end-diastolic surfaces tetrahedralized with their vertices kept
-(no remeshing), so every observed vertex is a model vertex (`vertex_index`). Time 0 of the
-fit is end-diastole: the scenario's timing is shifted so that the ventricles' onset falls
-at t = 0, and a chamber's `onset` parameter delays its contraction from there (s).
+(no remeshing), so every observed vertex is a model vertex (`vertex_index`); a fit to
+volume curves alone beats the scenario's model. Time 0 of the fit is end-diastole
+(`timing.start = "end-diastole"`: the ventricles' onset falls at t = 0). A candidate's
+parameters are a scenario's [contraction] (`cardiokin.regional`, the code `cardiokin run`
+uses), so its beat is the beat of that scenario.
 
-Parameters (`ParameterSpec`):
+Parameters (`ParameterSpec`; `ParameterChoice` picks them):
 
-- ``amc.LV``, ``amc.RV``: A^mc of all the chamber's tissue (LV: labels LV and septum);
+- ``amc.LV``, ``amc.RV``: A^mc of all the ventricle's tissue (LV: labels LV and septum);
 - ``amc.LV.1`` … ``amc.LV.17``: A^mc per AHA segment (in place of ``amc.LV``);
-- ``onset.LV``, ``onset.RV``: the chamber's contraction onset after end-diastole (s).
+- ``amc.RV.inflow``, ``amc.RV.apex``, ``amc.RV.outflow``: per RV region (in place of
+  ``amc.RV``);
+- ``onset.LV``, ``onset.RV``: the ventricle's contraction onset after end-diastole (s);
+- ``peak.LV``, ``peak.RV``: the shift of its curve's peak (s, later when positive).
 """
 
 from __future__ import annotations
@@ -23,21 +28,27 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from cardiokin.assembly import build_model, build_timing
+from cardiokin.assembly import build_model, build_supports, build_timing
 from cardiokin.errors import InputError, MeshError
 from cardiokin.io.observed import ObservedMotion
-from cardiokin.labels import RV
-from cardiokin.measures.aha import AHASegments, lv_tissue
 from cardiokin.measures.chambers import chamber_volume_ml, model_chambers
-from cardiokin.measures.lv import LVMeasures
 from cardiokin.model import Model
-from cardiokin.scenario import Scenario, parse_scenario
+from cardiokin.regional import RegionalContraction, spec_from_parameters
+from cardiokin.scenario import (
+    N_AHA_SEGMENTS,
+    RV_REGIONS,
+    VENTRICLES,
+    ContractionSpec,
+    Scenario,
+    parse_scenario,
+)
 from cardiokin.scenario_overrides import apply_overrides
 from cardiokin.simulation import Simulation
+from cardiokin.supports import Supports
 
-__all__ = ["AMC_BOUNDS", "ONSET_BOUNDS_S", "BeatProblem", "ParameterSpec", "SimulatedBeat",
-           "build_problem", "observed_volumes_ml", "parameter_specs", "simulate",
-           "vertex_index"]
+__all__ = ["AMC_BOUNDS", "ONSET_BOUNDS_S", "PEAK_BOUNDS_S", "BeatProblem", "ParameterChoice",
+           "ParameterSpec", "SimulatedBeat", "build_problem", "observed_volumes_ml",
+           "parameter_specs", "simulate", "vertex_index"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -46,9 +57,13 @@ IntArray = npt.NDArray[np.int64]
 AMC_BOUNDS = (0.05, 0.8)
 #: Onsets within the first fifth of the cycle after end-diastole (the isovolumic phase).
 ONSET_BOUNDS_S = (-0.1, 0.2)
+#: Peak shifts of at most a tenth of a second: the default curve's peak lies 0.35 cycles
+#: after its onset and 0.5 before its end, so at a cycle of 0.3 s or more the peak stays
+#: between them.
+PEAK_BOUNDS_S = (-0.1, 0.1)
 #: Forward-difference steps: 0.01 of A^mc and 5 ms move the surfaces by tenths of a mm,
 #: well above the solver's round-off and small against the curvature of the residual.
-AMC_STEP, ONSET_STEP_S = 0.01, 0.005
+AMC_STEP, TIME_STEP_S = 0.01, 0.005
 #: An observed vertex must coincide with a model vertex within this (mm; print rounding).
 MATCH_TOLERANCE_MM = 1e-4
 
@@ -64,20 +79,33 @@ class ParameterSpec:
     step: float
 
 
-def parameter_specs(chambers: Sequence[str], segments: bool, onsets: bool,
+@dataclass(frozen=True)
+class ParameterChoice:
+    """Which parameters a fit estimates besides A^mc per ventricle (module doc)."""
+
+    segments: bool = False  # A^mc per LV AHA segment, in place of amc.LV
+    rv_regions: bool = False  # A^mc per RV region, in place of amc.RV
+    onsets: bool = True
+    peaks: bool = False
+
+
+def parameter_specs(chambers: Sequence[str], choice: ParameterChoice,
                     start_amc: float) -> list[ParameterSpec]:
-    """The parameter set: A^mc per chamber (per AHA segment for the LV with `segments`),
-    and each chamber's onset with `onsets`."""
+    """The parameter set of `choice` for the fitted ventricles `chambers`."""
     names = []
     for chamber in chambers:
-        if chamber == "LV" and segments:
-            names += [f"amc.LV.{k}" for k in range(1, 18)]
+        if chamber == "LV" and choice.segments:
+            names += [f"amc.LV.{k}" for k in range(1, N_AHA_SEGMENTS + 1)]
+        elif chamber == "RV" and choice.rv_regions:
+            names += [f"amc.RV.{r}" for r in RV_REGIONS]
         else:
             names.append(f"amc.{chamber}")
     specs = [ParameterSpec(n, *AMC_BOUNDS, start_amc, AMC_STEP) for n in names]
-    if onsets:
-        specs += [ParameterSpec(f"onset.{c}", *ONSET_BOUNDS_S, 0.0, ONSET_STEP_S)
-                  for c in chambers]
+    for kind, wanted, bounds in (("onset", choice.onsets, ONSET_BOUNDS_S),
+                                 ("peak", choice.peaks, PEAK_BOUNDS_S)):
+        if wanted:
+            specs += [ParameterSpec(f"{kind}.{c}", *bounds, 0.0, TIME_STEP_S)
+                      for c in chambers]
     return specs
 
 
@@ -87,10 +115,10 @@ class BeatProblem:
 
     model: Model
     scenario: Scenario
-    timing_kwargs: dict[str, Any]
-    base_delay: FloatArray  # per vertex (s), end-diastole at t = 0
-    chamber_vertices: dict[str, IntArray]
-    segment: IntArray  # per vertex: AHA segment 1–17 of LV tissue, 0 elsewhere
+    table: dict[str, Any]  # the raw scenario table the model and timing come from
+    timing_kwargs: dict[str, Any]  # end-diastole at t = 0, no [contraction]
+    regions: RegionalContraction
+    supports: Supports | None
     specs: list[ParameterSpec]
     vertex_index: dict[str, IntArray]  # observed surface → model vertex of each vertex
     times: FloatArray  # the observed frame times (s after end-diastole)
@@ -106,20 +134,16 @@ class BeatProblem:
     def bounds(self) -> tuple[FloatArray, FloatArray]:
         return np.array([p.lower for p in self.specs]), np.array([p.upper for p in self.specs])
 
-    def vertex_values(self, x: Sequence[float]) -> tuple[FloatArray, FloatArray]:
-        """Per-vertex A^mc and activation delay (s) of parameter vector `x`."""
-        amc = np.full(self.model.n_vertices, float(self.scenario.solver.max_contraction))
-        delay = self.base_delay.copy()
-        for spec, value in zip(self.specs, x, strict=True):
-            kind, chamber, *segment = spec.name.split(".")
-            rows = self.chamber_vertices[chamber]
-            if segment:
-                rows = rows[self.segment[rows] == int(segment[0])]
-            if kind == "amc":
-                amc[rows] = value
-            else:
-                delay[rows] += value
-        return amc, delay
+    def contraction(self, x: Sequence[float]) -> ContractionSpec:
+        """The [contraction] of parameter vector `x`."""
+        return spec_from_parameters(dict(zip(self.names, x, strict=True)))
+
+    def simulation_kwargs(self, x: Sequence[float]) -> dict[str, Any]:
+        """The Simulation keywords of parameter vector `x` (as `cardiokin run` builds them
+        from a scenario with this [contraction])."""
+        return self.regions.simulation_kwargs(self.timing_kwargs,
+                                              self.scenario.solver.max_contraction,
+                                              self.contraction(x), self.scenario.timing.cycle)
 
 
 @dataclass(frozen=True)
@@ -131,41 +155,41 @@ class SimulatedBeat:
     volumes_ml: dict[str, FloatArray]
 
 
+#: The model of a volume-only fit without a scenario's [model]: the demo's heart.
+DEFAULT_MODEL = {"builtin": "four-chamber"}
+
+
 def build_problem(observed: ObservedMotion, base: dict[str, Any] | None = None, *,
-                  segments: bool = False, onsets: bool = True, folder: Path = Path("."),
-                  cache_dir: Path | None = None) -> BeatProblem:
+                  choice: ParameterChoice = ParameterChoice(), folder: Path = Path("."),
+                  cache_dir: Path | None = None, ed_folder: Path | None = None
+                  ) -> BeatProblem:
     """The forward problem of `observed`: the raw scenario table `base` (its [solver],
-    [fibers], [timing], [activation]; relative paths from `folder`) with the model of the
-    end-diastolic frame and the observed cycle."""
-    table = apply_overrides(dict(base or {}), {"timing.cycle": observed.cycle})
-    table["model"] = {"surfaces": {k: str(v) for k, v in observed.ed_files().items()}}
+    [fibers], [timing], [activation], [boundary]; relative paths from `folder`) with the
+    observed cycle, time 0 at end-diastole and no [contraction] (the fit's parameters
+    replace it). The model is the end-diastolic frame of observed surfaces (their files, or
+    OBJ copies written into `ed_folder`), else the scenario's own (DEFAULT_MODEL without
+    one)."""
+    table = apply_overrides(dict(base or {}), {"timing.cycle": observed.cycle,
+                                               "timing.start": "end-diastole"})
+    table.pop("contraction", None)
+    if observed.vertices:
+        table["model"] = {"surfaces": {k: str(v) for k, v
+                                       in observed.ed_files(ed_folder).items()}}
+    else:
+        table.setdefault("model", dict(DEFAULT_MODEL))
     scenario = parse_scenario(table, folder)
     model, _ = build_model(scenario, cache_dir)
-    timing, kwargs, _ = build_timing(model, scenario)
-    delay = np.asarray(kwargs.pop("activation_delay", np.zeros(model.n_vertices)), dtype=float)
-    chambers = model_chambers(model)
-    groups = _chamber_vertices(model, chambers)
-    specs = parameter_specs(chambers, segments, onsets, scenario.solver.max_contraction)
-    return BeatProblem(model, scenario, kwargs, delay - timing.t1, groups,
-                       _segments(model, groups.get("LV")), specs,
-                       vertex_index(model, observed), observed.times, chambers)
-
-
-def _chamber_vertices(model: Model, chambers: Sequence[str]) -> dict[str, IntArray]:
-    out = {}
+    _, kwargs, _ = build_timing(model, scenario)
+    chambers = [c for c in model_chambers(model) if c in VENTRICLES]
+    if not chambers:
+        raise InputError(f"model {model.name!r}: no ventricle (LV or RV cavity) to fit")
+    regions = RegionalContraction.of(model, chambers)
     for chamber in chambers:
-        out[chamber] = (lv_tissue(model)[0] if chamber == "LV"
-                        else np.flatnonzero(model.labels == RV))
-        if not out[chamber].size:
-            raise InputError(f"model {model.name!r}: no tissue of the {chamber} to fit")
-    return out
-
-
-def _segments(model: Model, lv: IntArray | None) -> IntArray:
-    segment = np.zeros(model.n_vertices, dtype=np.int64)
-    if lv is not None:
-        segment[lv] = AHASegments.from_lv(LVMeasures(model)).segment_of(model.points[lv])
-    return segment
+        regions.rows("amc", chamber)  # refuses a ventricle without tissue
+    specs = parameter_specs(chambers, choice, scenario.solver.max_contraction)
+    return BeatProblem(model, scenario, table, kwargs, regions,
+                       build_supports(model, scenario), specs, vertex_index(model, observed),
+                       observed.times, chambers)
 
 
 def vertex_index(model: Model, observed: ObservedMotion) -> dict[str, IntArray]:
@@ -185,10 +209,8 @@ def vertex_index(model: Model, observed: ObservedMotion) -> dict[str, IntArray]:
 
 def simulate(problem: BeatProblem, x: Sequence[float]) -> SimulatedBeat:
     """One beat of parameter vector `x` from end-diastole (one candidate, a Dask task)."""
-    amc, delay = problem.vertex_values(x)
-    kwargs = {**problem.timing_kwargs, "activation_delay": delay,
-              "vertex_max_contraction": amc}
-    sim = Simulation.from_params(problem.model, problem.scenario.solver, **kwargs)
+    sim = Simulation.from_params(problem.model, problem.scenario.solver,
+                                 supports=problem.supports, **problem.simulation_kwargs(x))
     step = sim.params.dt
     last = int(np.ceil(problem.times[-1] / step)) + 1
     rec = sim.run(last / sim.frames_per_cycle(), keep_positions=True)
@@ -207,7 +229,14 @@ def _interpolate(frames: FloatArray, times: FloatArray, at: FloatArray) -> Float
 
 
 def observed_volumes_ml(problem: BeatProblem, observed: ObservedMotion) -> dict[str, FloatArray]:
-    """Chamber volumes (mL) of the observed frames (the cavities are observed surfaces)."""
+    """Chamber volumes (mL) of the observed frames: the observed volume curves where given,
+    else the cavities of the observed surfaces."""
+    if observed.volumes_ml is not None:
+        missing = [c for c in problem.chambers if c not in observed.volumes_ml]
+        if missing:
+            raise InputError(f"the observed volume curves have no {missing[0]} column; the "
+                             f"model has the ventricles {problem.chambers}")
+        return {c: np.asarray(observed.volumes_ml[c]) for c in problem.chambers}
     out = {}
     for chamber in problem.chambers:
         values = []

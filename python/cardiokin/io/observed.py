@@ -1,14 +1,22 @@
-"""Observed heart motion: a series of surface frames of one topology, read and written.
+"""Observed heart motion: a series of surface frames of one topology, or volume curves.
 
-The layout is biv-me's fitted-model output, one OBJ per surface per frame:
-``NAME_EPICARDIAL_NNN.obj``, ``NAME_LV_ENDOCARDIAL_NNN.obj``, ``NAME_RV_ENDOCARDIAL_NNN.obj``
-(NNN the frame number). OBJ frames carry no times: the frames are spread evenly over one
-cycle of ``cycle`` seconds, frame k at k·cycle/n. The first frame (or ``ed_frame``) is
-end-diastole.
+`read_observed(path)` picks the reader by what `path` is:
+
+- a folder of OBJ frames in biv-me's fitted-model layout, one OBJ per surface per frame:
+  ``NAME_EPICARDIAL_NNN.obj``, ``NAME_LV_ENDOCARDIAL_NNN.obj``, ``NAME_RV_ENDOCARDIAL_NNN.obj``
+  (NNN the frame number). OBJ frames carry no times: the frames are spread evenly over one
+  cycle of ``cycle`` seconds (default 1), frame k at k·cycle/n. The first frame (or
+  ``ed_frame``) is end-diastole.
+- a CSV of volume curves (`read_volume_curves`): a header naming the columns ``time`` (s)
+  and ``LV`` and/or ``RV`` (mL; case-insensitive, ``LV_ml`` and ``RV_ml`` too), one row per
+  frame, the first end-diastole; blank lines and ``#`` comments skipped. Times count from
+  the first row; the cycle is ``cycle``, by default the last time plus the mean step (the
+  rows spread over one cycle).
 """
 
 from __future__ import annotations
 
+import csv
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -17,11 +25,14 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from cardiokin import limits
+from cardiokin.checks import parses_as_number
+from cardiokin.documents import read_document
 from cardiokin.errors import InputError, MeshError
 from cardiokin.io.atomic import atomic_path, write_text
 
-__all__ = ["OBJ_SURFACES", "ObservedMotion", "read_obj_frames", "write_obj_frames",
-           "write_surface_values_vtu"]
+__all__ = ["OBJ_SURFACES", "VOLUME_COLUMNS", "ObservedMotion", "read_obj_frames",
+           "read_observed", "read_volume_curves", "write_obj_frames", "write_surface_values_vtu"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -36,21 +47,107 @@ _FRAME_FILE = re.compile(r"^(?P<name>.+?)_(?P<tag>" + "|".join(OBJ_SURFACES)
 @dataclass(frozen=True)
 class ObservedMotion:
     """`times` (s, n frames, the first end-diastole), `vertices[surface]` (n, m, 3) mm,
-    `triangles[surface]` (k, 3), `files[surface]` the frame files (frame order)."""
+    `triangles[surface]` (k, 3), `files[surface]` the frame files (frame order) where each
+    is one surface's OBJ; or only `volumes_ml[chamber]` (n,) for observed volume curves."""
 
     times: FloatArray
     vertices: Mapping[str, FloatArray]
     triangles: Mapping[str, IntArray]
     cycle: float
     files: Mapping[str, list[Path]]
+    volumes_ml: Mapping[str, FloatArray] | None = None
 
     @property
     def n_frames(self) -> int:
         return len(self.times)
 
-    def ed_files(self) -> dict[str, Path]:
-        """The end-diastolic frame's file of every surface (the model's geometry)."""
-        return {name: paths[0] for name, paths in self.files.items()}
+    def ed_files(self, folder: Path | None = None) -> dict[str, Path]:
+        """The end-diastolic frame's file of every surface (the model's geometry): the OBJ
+        frames' own, else OBJ copies of the first frame written into `folder`."""
+        if self.files:
+            return {name: paths[0] for name, paths in self.files.items()}
+        if folder is None:
+            raise InputError("the observed frames are no surface files: name a folder for "
+                             "the end-diastolic surfaces")
+        first = {name: frames[:1] for name, frames in self.vertices.items()}
+        written = write_obj_frames(folder, "end_diastole", first, self.triangles)
+        return dict(zip(first, written, strict=True))
+
+
+#: The chambers a volume-curve CSV may give (column LV or LV_ml, mL).
+VOLUME_COLUMNS = ("LV", "RV")
+#: OBJ frames carry no times: they spread over a cycle of this length (s) unless told.
+DEFAULT_OBJ_CYCLE_S = 1.0
+
+
+def read_observed(path: str | Path, cycle: float | None = None, ed_frame: int | None = None
+                  ) -> ObservedMotion:
+    """The observation at `path` (module doc: an OBJ folder or a volume-curve CSV)."""
+    p = Path(path)
+    if p.suffix.lower() == ".csv":
+        if ed_frame is not None:
+            raise InputError(f"{p}: volume curves start at end-diastole (their first row); "
+                             "ed_frame is for surface frames")
+        return read_volume_curves(p, cycle)
+    return read_obj_frames(p, DEFAULT_OBJ_CYCLE_S if cycle is None else cycle, ed_frame)
+
+
+def read_volume_curves(path: str | Path, cycle: float | None = None) -> ObservedMotion:
+    """Volume curves (mL) of the ventricles from a CSV file (module doc)."""
+    p = Path(path)
+    rows = list(csv.reader(read_document(p, "volume curves").splitlines()))
+    numbered = [(k, [c.strip() for c in r]) for k, r in enumerate(rows, start=1)
+                if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    if not numbered:
+        raise InputError(f"{p}: no header; expected columns time, LV, RV")
+    header_line, header = numbered[0]
+    columns = _volume_columns(p, header_line, header)
+    values = []
+    for line, cells in numbered[1:]:
+        if len(cells) != len(header):
+            raise InputError(f"{p}, line {line}: {len(cells)} cells, the header has "
+                             f"{len(header)}")
+        row = []
+        for name, index in columns.items():
+            if not parses_as_number(cells[index]):
+                raise InputError(f"{p}, line {line}: {name} {cells[index]!r} is not a number")
+            row.append(float(cells[index]))
+        values.append((line, row))
+    return _volume_motion(p, columns, values, cycle)
+
+
+def _volume_columns(path: Path, line: int, header: list[str]) -> dict[str, int]:
+    names = [h.lower().removesuffix("_ml").removesuffix("_s") for h in header]
+    wanted = ["time", *[c.lower() for c in VOLUME_COLUMNS]]
+    columns = {h: names.index(h) for h in wanted if h in names}
+    if "time" not in columns or len(columns) < 2:
+        raise InputError(f"{path}, line {line}: the header {header} needs a time column and "
+                         f"an LV or RV column (mL)")
+    return {("time" if k == "time" else k.upper()): i for k, i in columns.items()}
+
+
+def _volume_motion(path: Path, columns: dict[str, int], values: list[tuple[int, list[float]]],
+                   cycle: float | None) -> ObservedMotion:
+    if len(values) < 3:
+        raise InputError(f"{path}: volume curves need at least 3 rows, got {len(values)}")
+    if len(values) > limits.MAX_FRAMES:
+        raise InputError(f"{path}: {len(values)} rows; at most {limits.MAX_FRAMES}")
+    table = np.array([row for _, row in values])
+    for k, (line, row) in enumerate(values):
+        bad = [n for n, x in zip(columns, row, strict=True) if not np.isfinite(x)
+               or (n != "time" and x <= 0)]
+        if bad:
+            raise InputError(f"{path}, line {line}: {bad[0]} must be a finite "
+                             f"{'time' if bad[0] == 'time' else 'volume > 0 mL'}")
+        if k and not row[0] > values[k - 1][1][0]:
+            raise InputError(f"{path}, line {line}: time {row[0]} does not increase")
+    times = table[:, 0] - table[0, 0]
+    span = float(times[-1] + times[-1] / (len(times) - 1)) if cycle is None else cycle
+    if not (np.isfinite(span) and span > times[-1]):
+        raise InputError(f"{path}: the cycle ({span} s) must be longer than the last time "
+                         f"({times[-1]} s after the first row)")
+    volumes = {n: table[:, i] for i, n in enumerate(columns) if n != "time"}
+    return ObservedMotion(times, {}, {}, span, {}, volumes)
 
 
 def read_obj_frames(folder: str | Path, cycle: float, ed_frame: int | None = None
