@@ -170,3 +170,67 @@ def test_contraction_section_is_checked() -> None:
             parse_scenario({"model": model, "contraction": contraction})
     with pytest.raises(InputError, match="timing.start must be one of"):
         parse_scenario({"model": model, "timing": {"start": "systole"}})
+
+
+def _volume_csv(path: Path, truth: dict[str, float], frames: int = 10) -> None:
+    """The volume curves of the built-in ellipsoid beating with `truth`, as a CSV (mL)."""
+    from cardiokin.io.atomic import write_csv
+    from cardiokin.io.observed import ObservedMotion
+
+    times = np.arange(frames) / frames
+    probe = ObservedMotion(times, {}, {}, 1.0, {})  # frame times only: the forward problem
+    problem = build_problem(probe, {"model": {"builtin": "biv-ellipsoid"}})
+    beat = simulate(problem, [truth[n] for n in problem.names])
+    write_csv(path, [[float(t), *(float(beat.volumes_ml[c][k]) for c in ("LV", "RV"))]
+                     for k, t in enumerate(times)], ["time_s", "LV_ml", "RV_ml"])
+
+
+def test_volume_curves_alone_are_fitted(tmp_path: Path) -> None:
+    from cardiokin.cli import main
+
+    truth = {"amc.LV": 0.35, "amc.RV": 0.45, "onset.LV": 0.03, "onset.RV": 0.01}
+    _volume_csv(tmp_path / "volumes.csv", truth)
+    scenario = tmp_path / "heart.toml"
+    scenario.write_text('[model]\nbuiltin = "biv-ellipsoid"\n')
+    assert main(["fit", str(tmp_path / "volumes.csv"), "--scenario", str(scenario),
+                 "--out", str(tmp_path / "fit"), "--workers", "2", "--max-beats", "60",
+                 "--no-figures"]) == 0
+    summary = json.loads((tmp_path / "fit" / "summary.json").read_text())
+    for name, value in truth.items():
+        # The issue's targets (A^mc within 0.03, onsets within 20 ms); noise-free curves
+        # of the same model land far closer (1e-7 measured).
+        assert abs(summary["parameters"][name] - value) < (0.03 if "amc" in name else 0.02)
+    assert summary["residual_mm"] == {}  # no surfaces observed
+    assert summary["beats_evaluated"] <= 60
+    # The frame times are the CSV's: ten rows 0.1 s apart, the cycle 1 s (last + step).
+    rows = np.loadtxt(tmp_path / "fit" / "volumes.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(rows[:, 0], np.arange(10) / 10)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("t,LV\n0,100\n", "needs a time column"),
+    ("time,LV,RV\n0,100,90\n0.1,x,80\n0.2,70,60\n", "line 3: LV 'x' is not a number"),
+    ("time,LV\n0,100\n0.1,90\n0.1,80\n", "line 4: time 0.1 does not increase"),
+    ("time,LV\n0,100\n0.1,-5\n0.2,80\n", "line 3: LV must be a finite volume > 0 mL"),
+    ("time,LV\n0,100\n0.1,90,1\n0.2,80\n", "line 3: 3 cells, the header has 2"),
+    ("# ED first\ntime,LV\n0,100\n0.5,90\n", "at least 3 rows"),
+])
+def test_volume_curve_rows_are_named(tmp_path: Path, text: str, message: str) -> None:
+    from cardiokin.io.observed import read_volume_curves
+
+    path = tmp_path / "volumes.csv"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message):
+        read_volume_curves(path)
+
+
+def test_volume_curve_cycle_must_hold_the_rows(tmp_path: Path) -> None:
+    from cardiokin.io.observed import read_volume_curves
+
+    path = tmp_path / "volumes.csv"
+    path.write_text("Time_s,lv_ml\n0.2,100\n0.4,80\n0.6,90\n")
+    curves = read_volume_curves(path)
+    np.testing.assert_allclose(curves.times, [0.0, 0.2, 0.4])  # from the first row
+    assert curves.cycle == pytest.approx(0.6)  # the last time plus the mean step
+    with pytest.raises(InputError, match="must be longer than the last time"):
+        read_volume_curves(path, cycle=0.3)
