@@ -11,7 +11,7 @@ from types import ModuleType
 import numpy as np
 import pytest
 
-from cardiokin.errors import InputError
+from cardiokin.errors import InputError, MeshError
 from cardiokin.fit import FitSettings, ParameterChoice, build_problem, fit_motion, simulate
 from cardiokin.geometry import lv_cylinder
 from cardiokin.io.observed import read_obj_frames
@@ -109,6 +109,11 @@ def test_fit_command_names_bad_input(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert main(["fit", str(tmp_path / "nothing"), "--out", str(tmp_path / "out")]) == 2
     assert "not a folder of surface frames" in capsys.readouterr().err
     assert main(["fit", str(tmp_path), "--max-beats", "0"]) == 2  # argparse: not positive
+    capsys.readouterr()
+    assert main(["fit", str(tmp_path), "--params", "segments,twist"]) == 2
+    assert "--params: unknown 'twist'" in capsys.readouterr().err
+    assert main(["fit", str(tmp_path / "v.csv"), "--ed-frame", "3"]) == 2
+    assert "ed_frame is for surface frames" in capsys.readouterr().err
 
 
 def test_fitted_scenario_replays_the_fit(tmp_path: Path) -> None:
@@ -234,3 +239,101 @@ def test_volume_curve_cycle_must_hold_the_rows(tmp_path: Path) -> None:
     assert curves.cycle == pytest.approx(0.6)  # the last time plus the mean step
     with pytest.raises(InputError, match="must be longer than the last time"):
         read_volume_curves(path, cycle=0.3)
+
+
+def _write_vtp(path: Path, points: np.ndarray, triangles: np.ndarray,
+               surface: np.ndarray | None = None) -> None:
+    """An ASCII VTK PolyData file of triangles (a conversion of the OBJ frames)."""
+    def array(name: str, kind: str, values: np.ndarray, components: int = 1) -> str:
+        text = " ".join(repr(float(v)) if kind == "Float64" else str(int(v))
+                        for v in values.ravel())
+        return (f'<DataArray type="{kind}" Name="{name}" NumberOfComponents="{components}" '
+                f'format="ascii">{text}</DataArray>')
+
+    cells = "" if surface is None else f"<CellData>{array('surface', 'Int32', surface)}</CellData>"
+    path.write_text(
+        '<?xml version="1.0"?><VTKFile type="PolyData" version="1.0"><PolyData>'
+        f'<Piece NumberOfPoints="{len(points)}" NumberOfPolys="{len(triangles)}">'
+        f"<Points>{array('Points', 'Float64', points, 3)}</Points><Polys>"
+        f"{array('connectivity', 'Int64', triangles)}"
+        f"{array('offsets', 'Int64', 3 * np.arange(1, len(triangles) + 1))}</Polys>"
+        f"{cells}</Piece></PolyData></VTKFile>")
+
+
+def _one_file(vertices: dict[str, np.ndarray], triangles: dict[str, np.ndarray], k: int
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Frame k of every surface as one mesh: points, triangles, each triangle's surface id."""
+    from cardiokin.io.observed import SURFACE_IDS
+
+    names = list(vertices)
+    offsets = np.cumsum([0, *[vertices[n].shape[1] for n in names]])
+    return (np.concatenate([vertices[n][k] for n in names]),
+            np.concatenate([triangles[n] + o for n, o in zip(names, offsets, strict=False)]),
+            np.concatenate([np.full(len(triangles[n]), SURFACE_IDS.index(n)) for n in names]))
+
+
+def test_vtk_series_read_as_the_obj_frames(tmp_path: Path) -> None:
+    """VTP frames (one per surface by file name, or one per frame with cell data surface),
+    and a PVD of the project's own surface VTUs, read as the OBJ frames they came from; the
+    fit's model of a series without surface files is the same as of the OBJ folder."""
+    from cardiokin.io.observed import SURFACE_IDS, read_observed, write_surface_values_vtu
+
+    example = _example()
+    example.synthetic_observation(tmp_path / "observed", example.TRUTH, frames=6)
+    obj = read_obj_frames(tmp_path / "observed", example.CYCLE_S)
+    tags = {"epicardium": "EPICARDIAL", "lv_endocardium": "LV_ENDOCARDIAL",
+            "rv_endocardium": "RV_ENDOCARDIAL"}
+    for folder in ("per_surface", "per_frame", "pvd"):
+        (tmp_path / folder).mkdir()
+    datasets = []
+    for k in range(obj.n_frames):
+        for name, frames in obj.vertices.items():
+            _write_vtp(tmp_path / "per_surface" / f"heart_{tags[name]}_{k:03d}.vtp",
+                       frames[k], obj.triangles[name])
+        _write_vtp(tmp_path / "per_frame" / f"beat{k}.vtp",
+                   *_one_file(dict(obj.vertices), dict(obj.triangles), k))
+        write_surface_values_vtu(tmp_path / "pvd" / f"f{k}.vtu",
+                                 {n: v[k] for n, v in obj.vertices.items()}, obj.triangles,
+                                 {n: np.zeros(v.shape[1]) for n, v in obj.vertices.items()},
+                                 "zero")
+        datasets.append(f'<DataSet timestep="{0.5 + 0.125 * k}" file="f{k}.vtu"/>')
+    (tmp_path / "pvd" / "beat.pvd").write_text(
+        '<VTKFile type="Collection"><Collection>' + "".join(reversed(datasets))
+        + "</Collection></VTKFile>")
+    series = {"per_surface": read_observed(tmp_path / "per_surface"),
+              "per_frame": read_observed(tmp_path / "per_frame"),
+              "pvd": read_observed(tmp_path / "pvd" / "beat.pvd", ed_frame=2)}
+    for how, seen in series.items():
+        roll = 2 if how == "pvd" else 0  # the PVD's end-diastole is its third dataset
+        assert list(seen.vertices) == list(SURFACE_IDS), how
+        for name, frames in obj.vertices.items():
+            # The same numbers: VTP writes repr (exact), VTU binary float64.
+            np.testing.assert_array_equal(seen.vertices[name],
+                                          np.roll(frames, -roll, axis=0), err_msg=how)
+            np.testing.assert_array_equal(seen.triangles[name], obj.triangles[name])
+    # The PVD's times from its end-diastole, wrapping round its cycle (span + one step).
+    np.testing.assert_allclose(series["pvd"].times, 0.125 * np.arange(6))  # round-off
+    assert series["pvd"].cycle == pytest.approx(0.75)
+    expected = build_problem(obj)
+    problem = build_problem(series["per_frame"], ed_folder=tmp_path / "ed")
+    np.testing.assert_array_equal(problem.model.points, expected.model.points)
+    for name, index in expected.vertex_index.items():
+        np.testing.assert_array_equal(problem.vertex_index[name], index)
+
+
+def test_one_file_frames_need_their_surface_ids(tmp_path: Path) -> None:
+    from cardiokin.io.observed import read_observed
+
+    points = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    tris = np.array([[0, 1, 2], [0, 1, 3]])
+    for k in range(2):
+        _write_vtp(tmp_path / f"frame{k}.vtp", points, tris)
+    with pytest.raises(InputError, match="frame0.vtp: no cell data 'surface'"):
+        read_observed(tmp_path)
+    _write_vtp(tmp_path / "frame0.vtp", points, tris, np.array([0, 7]))
+    with pytest.raises(InputError, match="must give each triangle a surface: 0 epicardium"):
+        read_observed(tmp_path)
+    _write_vtp(tmp_path / "frame0.vtp", points, tris, np.array([0, 1]))
+    _write_vtp(tmp_path / "frame1.vtp", points, tris[:1], np.array([0]))
+    with pytest.raises(MeshError, match="frame1.vtp: its topology differs"):
+        read_observed(tmp_path)

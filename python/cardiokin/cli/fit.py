@@ -41,13 +41,15 @@ def parameter_choice(text: str, onsets: bool = True) -> ParameterChoice:
 def add_parser(sub: Any, name: str) -> None:
     p = sub.add_parser(name, help=HELP, description=HELP + ". OBSERVED is a folder of "
                        "surface frames NAME_{EPICARDIAL,LV_ENDOCARDIAL,RV_ENDOCARDIAL}_NNN.obj "
-                       "(biv-me's layout), or a CSV of volume curves (columns time, LV, RV in "
-                       "mL); the first frame is end-diastole. Writes summary.json, "
+                       "(biv-me's layout; .vtp/.vtu too), a folder of one-file frames "
+                       "NAMENNN.vtp/.vtu (cell data 'surface': 0 epicardium, 1 lv_endocardium, "
+                       "2 rv_endocardium), a .pvd of those (with times), or a CSV of volume "
+                       "curves (columns time, LV, RV in mL); the first frame is end-diastole. Writes summary.json, "
                        "parameters.csv, residuals.csv, volumes.csv/.png, surface_error_es.vtu, "
                        f"{FITTED_SCENARIO} (cardiokin run replays the fit) and {LOG} (every "
                        "beat; a rerun into the same folder resumes) into --out. Exit status "
                        "2 on bad input.")
-    p.add_argument("observed", metavar="OBSERVED", help="folder of OBJ surface frames, or a "
+    p.add_argument("observed", metavar="OBSERVED", help="folder of surface frames, a .pvd, or a "
                    "volume-curve CSV (the model then comes from --scenario, else the built-in "
                    "four-chamber heart)")
     p.add_argument("--scenario", metavar="FILE", help="scenario .toml for the solver, fibres, "
@@ -64,7 +66,7 @@ def add_parser(sub: Any, name: str) -> None:
                    help="cycle length (s); OBJ frames spread evenly over it (default 1); for "
                    "volume curves the default is the last time plus the mean step")
     p.add_argument("--ed-frame", type=int, metavar="N", help="the end-diastolic frame "
-                   "number (default: the first)")
+                   "number (a PVD: the dataset's position from 0; default: the first)")
     p.add_argument("--max-beats", type=positive_int, default=DEFAULT_MAX_BEATS, metavar="N",
                    help=f"budget of simulated beats (default {DEFAULT_MAX_BEATS})")
     p.add_argument("--out", default="out/fit", metavar="DIR", help="output folder")

@@ -31,7 +31,7 @@ from cardiokin.io.formats.common import (
 from cardiokin.io.formats.vtp import read_vtp
 from cardiokin.model import Model
 
-__all__ = ["read", "read_triangles", "volume_from_surface"]
+__all__ = ["read", "read_surface_arrays", "read_triangles", "volume_from_surface"]
 
 
 # -- reading -----------------------------------------------------------------------------
@@ -57,12 +57,17 @@ def _read_meshio(path: Path) -> tuple[FloatArray, IntArray, dict[str, np.ndarray
     return np.asarray(mesh.points, dtype=np.float64)[:, :3], tris, dict(mesh.point_data), cells
 
 
+def read_surface_arrays(path: Path) -> tuple[FloatArray, IntArray, dict[str, np.ndarray],
+                                             dict[str, np.ndarray]]:
+    """Points, triangles, point arrays and cell arrays of a triangle surface file."""
+    return (read_vtp if path.suffix.lower() == ".vtp" else _read_meshio)(path)
+
+
 def read_triangles(path: Path, scale: float = 1.0, region: int | None = None,
                    region_array: str = "RegionId") -> tuple[FloatArray, IntArray, list[str]]:
     """Points (scaled; the file's numbering) and triangles of a surface file, with notes."""
     factor = check_scale(scale)
-    reader = read_vtp if path.suffix.lower() == ".vtp" else _read_meshio
-    points, tris, point_arrays, cell_arrays = reader(path)
+    points, tris, point_arrays, cell_arrays = read_surface_arrays(path)
     if len(tris) == 0:
         raise MeshError(f"{path.name}: has no triangles")
     bad = np.flatnonzero(np.any((tris < 0) | (tris >= len(points)), axis=1))
