@@ -45,7 +45,8 @@ def add_parser(sub: Any, name: str) -> None:
                        "NAMENNN.vtp/.vtu (cell data 'surface': 0 epicardium, 1 lv_endocardium, "
                        "2 rv_endocardium), a .pvd of those (with times), or a CSV of volume "
                        "curves (columns time, LV, RV in mL); the first frame is end-diastole. "
-                       "Writes summary.json, parameters.csv, residuals.csv, volumes.csv/.png, surface_error_es.vtu, "
+                       "Writes summary.json, parameters.csv, residuals.csv, volumes.csv/.png, "
+                       "surface_error_es.vtu, "
                        f"{FITTED_SCENARIO} (cardiokin run replays the fit) and {LOG} (every "
                        "beat; a rerun into the same folder resumes) into --out. Exit status "
                        "2 on bad input.")
