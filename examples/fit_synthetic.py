@@ -14,7 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
-from cardiokin.fit import FitResult, FitSettings, build_problem, fit_motion, simulate
+from cardiokin.fit import (
+    FitResult,
+    FitSettings,
+    ParameterChoice,
+    build_problem,
+    fit_motion,
+    simulate,
+)
 from cardiokin.fit.outputs import write_fit_outputs
 from cardiokin.fit.problem import SimulatedBeat
 from cardiokin.geometry.ellipsoids import biv_ellipsoid
@@ -41,14 +48,15 @@ def ed_surfaces() -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
 
 
 def synthetic_observation(folder: Path, truth: dict[str, float], noise_mm: float = 1.0,
-                          frames: int = 20, seed: int = 0, noisy_ed: bool = True
-                          ) -> SimulatedBeat:
-    """Writes the noisy frames of the truth's beat into `folder`; returns the clean beat.
-    The noise is drawn per model vertex, so a vertex two surfaces share stays one point;
-    without `noisy_ed` the end-diastolic frame (the fit's model) stays clean."""
+                          frames: int = 20, seed: int = 0, noisy_ed: bool = True,
+                          choice: ParameterChoice | None = None) -> SimulatedBeat:
+    """Writes the noisy frames of the truth's beat (parameters of `choice`) into `folder`;
+    returns the clean beat. The noise is drawn per model vertex, so a vertex two surfaces
+    share stays one point; without `noisy_ed` the end-diastolic frame (the fit's model)
+    stays clean."""
     vertices, triangles = ed_surfaces()
     write_obj_frames(folder, "synthetic", vertices, triangles)  # frame 000: the model
-    problem = build_problem(read_obj_frames(folder, CYCLE_S))
+    problem = build_problem(read_obj_frames(folder, CYCLE_S), choice=choice or ParameterChoice())
     problem = replace(problem, times=np.arange(frames) * (CYCLE_S / frames))
     clean = simulate(problem, [truth[n] for n in problem.names])
     rng = np.random.default_rng(seed)

@@ -337,3 +337,22 @@ def test_one_file_frames_need_their_surface_ids(tmp_path: Path) -> None:
     _write_vtp(tmp_path / "frame1.vtp", points, tris[:1], np.array([0]))
     with pytest.raises(MeshError, match="frame1.vtp: its topology differs"):
         read_observed(tmp_path)
+
+
+def test_rv_regions_and_peaks_are_recovered(tmp_path: Path) -> None:
+    """A^mc per RV region and each ventricle's peak shift, from noise-free surfaces (with
+    1 mm noise the 1339-vertex ellipsoid's three RV regions land within 0.03: docs/fit.md)."""
+    example = _example()
+    choice = ParameterChoice(rv_regions=True, onsets=False, peaks=True)
+    truth = {"amc.LV": 0.35, "amc.RV.inflow": 0.4, "amc.RV.apex": 0.5,
+             "amc.RV.outflow": 0.45, "peak.LV": 0.03, "peak.RV": -0.02}
+    example.synthetic_observation(tmp_path / "observed", truth, noise_mm=0.0, frames=8,
+                                  choice=choice)
+    result = fit_motion(read_obj_frames(tmp_path / "observed", example.CYCLE_S),
+                        settings=FitSettings(parameters=choice, max_beats=80,
+                                             cluster=ClusterSettings(workers=2)))
+    assert result.problem.names == list(truth)
+    for name, value in truth.items():
+        # The issue's targets (A^mc 0.03, times 20 ms); noise-free, the smoothness penalty
+        # between the RV regions is what remains (0.008 on the apex, measured).
+        assert abs(result.parameters[name] - value) < (0.03 if "amc" in name else 0.02), name
