@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 
 from cardiokin.errors import InputError, MeshError
-from cardiokin.fit import FitSettings, ParameterChoice, build_problem, fit_motion, simulate
+from cardiokin.fit import (
+    FitSettings,
+    ParameterChoice,
+    build_problem,
+    fit_motion,
+    no_motion_beat,
+    simulate,
+)
 from cardiokin.geometry import lv_cylinder
 from cardiokin.io.observed import read_obj_frames
 from cardiokin.scenario import load_scenario
@@ -356,3 +363,44 @@ def test_rv_regions_and_peaks_are_recovered(tmp_path: Path) -> None:
         # The issue's targets (A^mc 0.03, times 20 ms); noise-free, the smoothness penalty
         # between the RV regions is what remains (0.008 on the apex, measured).
         assert abs(result.parameters[name] - value) < (0.03 if "amc" in name else 0.02), name
+
+
+def _edge_midpoints(triangles: np.ndarray) -> np.ndarray:
+    """The unique edges (a, b) of a triangle list."""
+    edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+    return np.unique(np.sort(edges, axis=1), axis=0)
+
+
+def test_other_topology_is_fitted_by_nearest_points() -> None:
+    """Observed surfaces with vertices the model lacks (the ellipsoid's surfaces with every
+    edge's midpoint added) fit the built-in model by symmetric nearest-point distance."""
+    from dataclasses import replace
+
+    from cardiokin.io.observed import ObservedMotion
+
+    truth = {"amc.LV": 0.35, "amc.RV": 0.45, "onset.LV": 0.03, "onset.RV": 0.01}
+    times = np.arange(10) / 10
+    base = {"model": {"builtin": "biv-ellipsoid"}}
+    problem = build_problem(ObservedMotion(times, {}, {}, 1.0, {}), base)
+    every = replace(problem, vertex_index={"all": np.arange(problem.model.n_vertices)})
+    x = simulate(every, [truth[n] for n in problem.names]).surfaces["all"]
+    vertices, triangles = {}, {}
+    for name in ("epicardium", "lv_endocardium", "rv_endocardium"):
+        tris = problem.model.surfaces[name]
+        used, edges = np.unique(tris), _edge_midpoints(tris)
+        vertices[name] = np.concatenate([x[:, used], 0.5 * (x[:, edges[:, 0]]
+                                                             + x[:, edges[:, 1]])], axis=1)
+        triangles[name] = np.searchsorted(used, tris)  # over the vertices, as the model's
+    observed = ObservedMotion(times, vertices, triangles, 1.0, {})
+    result = fit_motion(observed, base, FitSettings(scenario_model=True, max_beats=60,
+                                                    cluster=ClusterSettings(workers=2)))
+    assert not result.problem.corresponding
+    for name, value in truth.items():
+        # The issue's targets; the midpoints' distance to the nearest vertex (half an edge)
+        # biases the fit a little (0.006 of A^mc and 1.3 ms measured).
+        assert abs(result.parameters[name] - value) < (0.03 if "amc" in name else 0.02), name
+    no_motion = result.objective.distances(no_motion_beat(
+        result.problem, observed, dict(result.objective.observed_volumes_ml)))
+    fitted = result.objective.distances(result.beat)
+    for name in vertices:
+        assert fitted.distance[name].mean() < no_motion.distance[name].mean(), name

@@ -61,6 +61,9 @@ def add_parser(sub: Any, name: str) -> None:
                    help="comma-separated: chambers (A^mc per ventricle, the default), segments "
                    "(per LV AHA segment), rv-regions (per RV region: inflow, apex, outflow), "
                    "peaks (each ventricle's curve peak time)")
+    p.add_argument("--scenario-model", action="store_true", help="beat the scenario's [model] "
+                   "instead of the observed end-diastolic surfaces (observed vertices that "
+                   "are not the model's are compared by symmetric nearest-point distance)")
     p.add_argument("--no-onsets", action="store_true", help="keep the chambers' onsets at "
                    "end-diastole instead of fitting them")
     p.add_argument("--cycle", type=float, metavar="S",
@@ -82,8 +85,8 @@ def run(args: argparse.Namespace) -> int:
     folder = Path(args.scenario).parent if args.scenario else Path(".")
     table = read_scenario_table(Path(args.scenario)) if args.scenario else {}
     table = apply_overrides(table, parse_assignments(args.overrides))
-    settings = FitSettings(parameters=choice, max_beats=args.max_beats,
-                           cluster=cluster_settings(args))
+    settings = FitSettings(parameters=choice, scenario_model=args.scenario_model,
+                           max_beats=args.max_beats, cluster=cluster_settings(args))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result = fit_motion(observed, table, settings, out / LOG, folder,

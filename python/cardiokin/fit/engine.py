@@ -55,6 +55,9 @@ class FitSettings:
     """`parameters`: which parameters besides A^mc per ventricle (`ParameterChoice`)."""
 
     parameters: ParameterChoice = field(default_factory=ParameterChoice)
+    #: Beat the scenario's [model] instead of the observed end-diastolic surfaces (their
+    #: vertices then need not be the model's: nearest-point distances, docs/fit.md).
+    scenario_model: bool = False
     max_beats: int = DEFAULT_MAX_BEATS
     tolerance: float = 1e-4
     volume_weight: float = VOLUME_WEIGHT
@@ -156,10 +159,12 @@ def fit_motion(observed: ObservedMotion, base: dict[str, Any] | None = None,
     s = settings or FitSettings()
     s.check()
     problem = build_problem(observed, base, choice=s.parameters, folder=folder,
-                            cache_dir=cache_dir, ed_folder=ed_folder)
+                            cache_dir=cache_dir, ed_folder=ed_folder,
+                            scenario_model=s.scenario_model)
     problem = replace(problem, scenario=with_threads(problem.scenario, s.cluster.run_threads()))
     objective = Objective(observed.vertices, observed_volumes_ml(problem, observed),
-                          segment_pairs(problem), s.volume_weight, s.smoothness_weight)
+                          segment_pairs(problem), s.volume_weight, s.smoothness_weight,
+                          problem.corresponding)
     done, resumed = read_log(log, problem.names) if log is not None else (0, None)
     if log is not None:
         log.parent.mkdir(parents=True, exist_ok=True)
@@ -190,7 +195,10 @@ def _search(ev: _Evaluator, start: FloatArray, tolerance: float) -> str:
 
 def no_motion_beat(problem: BeatProblem, observed: ObservedMotion,
                    volumes_ml: dict[str, FloatArray]) -> SimulatedBeat:
-    """The baseline a fit must beat: the end-diastolic shape kept through the cycle."""
+    """The baseline a fit must beat: the model's end-diastolic shape kept through the cycle
+    (where the vertices correspond, the observed end-diastolic frame within 1e-4 mm)."""
     n = observed.n_frames
-    return SimulatedBeat({k: np.repeat(v[:1], n, axis=0) for k, v in observed.vertices.items()},
+    rest = problem.model.points
+    return SimulatedBeat({k: np.repeat(rest[i][None], n, axis=0)
+                          for k, i in problem.vertex_index.items()},
                          {c: np.full(n, v[0]) for c, v in volumes_ml.items()})

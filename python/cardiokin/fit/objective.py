@@ -2,8 +2,13 @@
 
 Three blocks, each scaled so that its sum of squares is a mean in mm²:
 
-- surfaces: every observed vertex at every frame, simulated minus observed (x, y, z; the
-  vertices correspond), over √(frames × vertices);
+- surfaces: where the vertices correspond, every observed vertex at every frame, simulated
+  minus observed (x, y, z), over √(frames × vertices); where they do not (a model of
+  another topology), the symmetric nearest-point distance: per frame and surface, each
+  observed vertex's distance to the nearest simulated vertex of the model's surface of the
+  same name and each simulated vertex's to the nearest observed one (cKDTree both ways),
+  each direction weighted ½ over its count, so the block's sum of squares is the mean of
+  the two directions' mean squared distances;
 - volumes: per chamber and frame, `volume_weight` × ΔV / V_ED^(2/3), a length (the mean
   normal displacement of a sphere's wall that changes its volume by ΔV, about), over
   √frames; the simulated curve is scaled to the observed end-diastolic volume (the model
@@ -20,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial import cKDTree
 
 from cardiokin.fit.problem import BeatProblem, SimulatedBeat
 from cardiokin.regional import parameter_key
@@ -61,6 +67,8 @@ class Objective:
     segment_pairs: IntArray  # (k, 2) parameter columns of neighbouring segments
     volume_weight: float = VOLUME_WEIGHT
     smoothness_weight: float = SMOOTHNESS_WEIGHT_MM
+    #: The simulated vertices are the observed ones (else nearest points, module doc).
+    corresponding: bool = True
 
     def residuals(self, beat: SimulatedBeat, x: npt.ArrayLike) -> FloatArray:
         blocks = [self._surface_block(beat), self._volume_block(beat)]
@@ -73,9 +81,21 @@ class Objective:
     def _surface_block(self, beat: SimulatedBeat) -> FloatArray:
         if not self.observed:
             return np.zeros(0)
+        if not self.corresponding:
+            return self._nearest_block(beat)
         diffs = [(beat.surfaces[k] - v).ravel() for k, v in self.observed.items()]
         vertices = sum(v.shape[0] * v.shape[1] for v in self.observed.values())
         return np.concatenate(diffs) / np.sqrt(vertices)
+
+    def _nearest_block(self, beat: SimulatedBeat) -> FloatArray:
+        seen, simulated = [], []
+        for name, frames in self.observed.items():
+            for observed, model in zip(frames, beat.surfaces[name], strict=True):
+                seen.append(cKDTree(model).query(observed)[0])
+                simulated.append(cKDTree(observed).query(model)[0])
+        to_model, to_observed = np.concatenate(seen), np.concatenate(simulated)
+        return np.concatenate([to_model / np.sqrt(2 * len(to_model)),
+                               to_observed / np.sqrt(2 * len(to_observed))])
 
     def _volume_block(self, beat: SimulatedBeat) -> FloatArray:
         out = []
@@ -92,7 +112,13 @@ class Objective:
                 for c, seen in self.observed_volumes_ml.items()}
 
     def distances(self, beat: SimulatedBeat) -> SurfaceResiduals:
-        return SurfaceResiduals({k: np.linalg.norm(beat.surfaces[k] - v, axis=2)
+        """Per observed vertex and frame: its distance to its simulated vertex, or to the
+        nearest simulated vertex of its surface where the vertices do not correspond."""
+        if self.corresponding:
+            return SurfaceResiduals({k: np.linalg.norm(beat.surfaces[k] - v, axis=2)
+                                     for k, v in self.observed.items()})
+        return SurfaceResiduals({k: np.stack([cKDTree(m).query(o)[0] for o, m
+                                              in zip(v, beat.surfaces[k], strict=True)])
                                  for k, v in self.observed.items()})
 
 

@@ -31,7 +31,8 @@ from scipy.spatial import cKDTree
 from cardiokin.assembly import build_model, build_supports, build_timing
 from cardiokin.errors import InputError, MeshError
 from cardiokin.io.observed import ObservedMotion
-from cardiokin.measures.chambers import chamber_volume_ml, model_chambers
+from cardiokin.measures.chambers import CHAMBER_SURFACES, chamber_volume_ml, model_chambers
+from cardiokin.measures.volume import closed_cavity_volume
 from cardiokin.model import Model
 from cardiokin.regional import RegionalContraction, spec_from_parameters
 from cardiokin.scenario import (
@@ -66,6 +67,7 @@ PEAK_BOUNDS_S = (-0.1, 0.1)
 AMC_STEP, TIME_STEP_S = 0.01, 0.005
 #: An observed vertex must coincide with a model vertex within this (mm; print rounding).
 MATCH_TOLERANCE_MM = 1e-4
+_MM3_PER_ML = 1e3
 
 
 @dataclass(frozen=True)
@@ -120,7 +122,10 @@ class BeatProblem:
     regions: RegionalContraction
     supports: Supports | None
     specs: list[ParameterSpec]
-    vertex_index: dict[str, IntArray]  # observed surface → model vertex of each vertex
+    #: observed surface → the model vertex of each observed vertex where they correspond,
+    #: else the vertices of the model's surface of that name (`vertex_index`)
+    vertex_index: dict[str, IntArray]
+    corresponding: bool
     times: FloatArray  # the observed frame times (s after end-diastole)
     chambers: list[str]
 
@@ -161,18 +166,18 @@ DEFAULT_MODEL = {"builtin": "four-chamber"}
 
 def build_problem(observed: ObservedMotion, base: dict[str, Any] | None = None, *,
                   choice: ParameterChoice = ParameterChoice(), folder: Path = Path("."),
-                  cache_dir: Path | None = None, ed_folder: Path | None = None
-                  ) -> BeatProblem:
+                  cache_dir: Path | None = None, ed_folder: Path | None = None,
+                  scenario_model: bool = False) -> BeatProblem:
     """The forward problem of `observed`: the raw scenario table `base` (its [solver],
     [fibers], [timing], [activation], [boundary]; relative paths from `folder`) with the
     observed cycle, time 0 at end-diastole and no [contraction] (the fit's parameters
     replace it). The model is the end-diastolic frame of observed surfaces (their files, or
-    OBJ copies written into `ed_folder`), else the scenario's own (DEFAULT_MODEL without
-    one)."""
+    OBJ copies written into `ed_folder`); for volume curves, or with `scenario_model`, the
+    scenario's own (DEFAULT_MODEL without one)."""
     table = apply_overrides(dict(base or {}), {"timing.cycle": observed.cycle,
                                                "timing.start": "end-diastole"})
     table.pop("contraction", None)
-    if observed.vertices:
+    if observed.vertices and not scenario_model:
         table["model"] = {"surfaces": {k: str(v) for k, v
                                        in observed.ed_files(ed_folder).items()}}
     else:
@@ -187,23 +192,34 @@ def build_problem(observed: ObservedMotion, base: dict[str, Any] | None = None, 
     for chamber in chambers:
         regions.rows("amc", chamber)  # refuses a ventricle without tissue
     specs = parameter_specs(chambers, choice, scenario.solver.max_contraction)
-    return BeatProblem(model, scenario, table, kwargs, regions,
-                       build_supports(model, scenario), specs, vertex_index(model, observed),
-                       observed.times, chambers)
+    index, corresponding = vertex_index(model, observed)
+    return BeatProblem(model, scenario, table, kwargs, regions, build_supports(model, scenario),
+                       specs, index, corresponding, observed.times, chambers)
 
 
-def vertex_index(model: Model, observed: ObservedMotion) -> dict[str, IntArray]:
-    """The model vertex of every observed vertex (the end-diastolic frame's positions)."""
+def vertex_index(model: Model, observed: ObservedMotion) -> tuple[dict[str, IntArray], bool]:
+    """The model vertices standing for each observed surface, and whether they correspond:
+    the model vertex of every observed vertex (the end-diastolic frame's positions) where
+    each has one within MATCH_TOLERANCE_MM, else the vertices of the model's surface of the
+    same name (compared by symmetric nearest-point distance)."""
     tree = cKDTree(model.points)
-    out = {}
+    matched = {}
     for name, frames in observed.vertices.items():
         distance, index = tree.query(frames[0])
-        worst = int(np.argmax(distance))
-        if distance[worst] > MATCH_TOLERANCE_MM:
-            raise MeshError(f"{name}: observed vertex {worst} is {distance[worst]:.3g} mm from "
-                            "the nearest model vertex; the model must keep the surface "
-                            "vertices")
-        out[name] = np.asarray(index, dtype=np.int64)
+        if distance.max() > MATCH_TOLERANCE_MM:
+            return _surface_vertices(model, observed), False
+        matched[name] = np.asarray(index, dtype=np.int64)
+    return matched, True
+
+
+def _surface_vertices(model: Model, observed: ObservedMotion) -> dict[str, IntArray]:
+    out = {}
+    for name in observed.vertices:
+        if len(model.surfaces.get(name, ())) == 0:
+            raise MeshError(f"{name}: the observed vertices are not the model's, and the "
+                            f"model has no surface {name!r} to compare them with; its "
+                            f"surfaces are {sorted(model.surfaces)}")
+        out[name] = np.unique(model.surfaces[name]).astype(np.int64)
     return out
 
 
@@ -237,6 +253,8 @@ def observed_volumes_ml(problem: BeatProblem, observed: ObservedMotion) -> dict[
             raise InputError(f"the observed volume curves have no {missing[0]} column; the "
                              f"model has the ventricles {problem.chambers}")
         return {c: np.asarray(observed.volumes_ml[c]) for c in problem.chambers}
+    if not problem.corresponding:
+        return _own_cavity_volumes_ml(problem.chambers, observed)
     out = {}
     for chamber in problem.chambers:
         values = []
@@ -246,4 +264,18 @@ def observed_volumes_ml(problem: BeatProblem, observed: ObservedMotion) -> dict[
                 x[index] = observed.vertices[name][k]
             values.append(chamber_volume_ml(x, problem.model, chamber))
         out[chamber] = np.array(values)
+    return out
+
+
+def _own_cavity_volumes_ml(chambers: Sequence[str], observed: ObservedMotion
+                           ) -> dict[str, FloatArray]:
+    """Chamber volumes (mL) of observed endocardia closed by their own openings' fans (the
+    triangles' orientation unknown: the magnitude)."""
+    out = {}
+    for chamber in chambers:
+        name = CHAMBER_SURFACES[chamber]
+        if name not in observed.vertices:
+            raise InputError(f"the observed surfaces have no {name} for the {chamber} volume")
+        out[chamber] = np.array([abs(closed_cavity_volume(x, observed.triangles[name]))
+                                 for x in observed.vertices[name]]) / _MM3_PER_ML
     return out
