@@ -21,7 +21,7 @@ from cardiokin.fit import (
     simulate,
 )
 from cardiokin.geometry import lv_cylinder
-from cardiokin.io.observed import read_obj_frames
+from cardiokin.io.observed import ObservedMotion, read_obj_frames
 from cardiokin.scenario import load_scenario
 from cardiokin.simulation import Simulation
 from cardiokin.sweep import ClusterSettings
@@ -187,7 +187,6 @@ def test_contraction_section_is_checked() -> None:
 def _volume_csv(path: Path, truth: dict[str, float], frames: int = 10) -> None:
     """The volume curves of the built-in ellipsoid beating with `truth`, as a CSV (mL)."""
     from cardiokin.io.atomic import write_csv
-    from cardiokin.io.observed import ObservedMotion
 
     times = np.arange(frames) / frames
     probe = ObservedMotion(times, {}, {}, 1.0, {})  # frame times only: the forward problem
@@ -279,11 +278,11 @@ def _one_file(vertices: dict[str, np.ndarray], triangles: dict[str, np.ndarray],
             np.concatenate([np.full(len(triangles[n]), SURFACE_IDS.index(n)) for n in names]))
 
 
-def test_vtk_series_read_as_the_obj_frames(tmp_path: Path) -> None:
-    """VTP frames (one per surface by file name, or one per frame with cell data surface),
-    and a PVD of the project's own surface VTUs, read as the OBJ frames they came from; the
-    fit's model of a series without surface files is the same as of the OBJ folder."""
-    from cardiokin.io.observed import SURFACE_IDS, read_observed, write_surface_values_vtu
+def _vtk_series(tmp_path: Path) -> ObservedMotion:
+    """The example's OBJ frames (6) converted: per-surface VTP files, one-file VTP frames,
+    and a PVD (its datasets in reverse order, times 0.5 + k/8 s) of the project's own surface
+    VTUs, in per_surface/, per_frame/ and pvd/beat.pvd; returns the OBJ frames."""
+    from cardiokin.io.observed import write_surface_values_vtu
 
     example = _example()
     example.synthetic_observation(tmp_path / "observed", example.TRUTH, frames=6)
@@ -307,6 +306,16 @@ def test_vtk_series_read_as_the_obj_frames(tmp_path: Path) -> None:
     (tmp_path / "pvd" / "beat.pvd").write_text(
         '<VTKFile type="Collection"><Collection>' + "".join(reversed(datasets))
         + "</Collection></VTKFile>")
+    return obj
+
+
+def test_vtk_series_read_as_the_obj_frames(tmp_path: Path) -> None:
+    """VTP frames (one per surface by file name, or one per frame with cell data surface),
+    and a PVD of the project's own surface VTUs, read as the OBJ frames they came from; the
+    fit's model of a series without surface files is the same as of the OBJ folder."""
+    from cardiokin.io.observed import SURFACE_IDS, read_observed
+
+    obj = _vtk_series(tmp_path)
     series = {"per_surface": read_observed(tmp_path / "per_surface"),
               "per_frame": read_observed(tmp_path / "per_frame"),
               "pvd": read_observed(tmp_path / "pvd" / "beat.pvd", ed_frame=2)}
@@ -326,6 +335,23 @@ def test_vtk_series_read_as_the_obj_frames(tmp_path: Path) -> None:
     np.testing.assert_array_equal(problem.model.points, expected.model.points)
     for name, index in expected.vertex_index.items():
         np.testing.assert_array_equal(problem.vertex_index[name], index)
+
+
+def test_fit_command_takes_a_pvd(tmp_path: Path) -> None:
+    """The command's contract for a PVD: its end-diastolic surfaces written as the model's
+    files, the outputs and a fitted scenario naming them; a budget of 2 beats stops it."""
+    from cardiokin.cli import main
+
+    _vtk_series(tmp_path)
+    out = tmp_path / "fit"
+    assert main(["fit", str(tmp_path / "pvd" / "beat.pvd"), "--out", str(out),
+                 "--max-beats", "2", "--workers", "1", "--no-figures"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stopped"] == "max_beats" and summary["beats_evaluated"] == 1
+    fitted = load_scenario(out / "fitted.toml")
+    assert {p.parent for p in fitted.model.surfaces.values()} == {out.resolve() / "end_diastole"}
+    assert set(summary["residual_mm"]) == {"epicardium", "lv_endocardium", "rv_endocardium"}
+    assert (out / "surface_error_es.vtu").is_file()
 
 
 def test_one_file_frames_need_their_surface_ids(tmp_path: Path) -> None:
@@ -375,8 +401,6 @@ def test_other_topology_is_fitted_by_nearest_points() -> None:
     """Observed surfaces with vertices the model lacks (the ellipsoid's surfaces with every
     edge's midpoint added) fit the built-in model by symmetric nearest-point distance."""
     from dataclasses import replace
-
-    from cardiokin.io.observed import ObservedMotion
 
     truth = {"amc.LV": 0.35, "amc.RV": 0.45, "onset.LV": 0.03, "onset.RV": 0.01}
     times = np.arange(10) / 10
