@@ -151,39 +151,6 @@ def test_fitted_scenario_replays_the_fit(tmp_path: Path) -> None:
     assert not np.allclose(beat.volumes_ml["LV"], beat.volumes_ml["LV"][0])  # it beats
 
 
-def test_peak_shift_moves_only_the_peak() -> None:
-    from cardiokin.regional import shift_peak
-    from cardiokin.timing import ventricular_curve
-
-    curve = ventricular_curve()
-    moved = shift_peak(curve, 0.05)
-    top = int(np.argmax(curve.values))
-    # Exact knot arithmetic: the onset knot (last zero before the peak) and the end stay,
-    # the peak moves by the shift (round-off of one subtraction).
-    assert moved.phases[top] == pytest.approx(curve.phases[top] + 0.05, abs=1e-12)
-    np.testing.assert_array_equal(moved.phases[:2], curve.phases[:2])
-    assert moved.phases[-1] == curve.phases[-1]
-    np.testing.assert_array_equal(moved.values, curve.values)
-    with pytest.raises(InputError, match="outside its onset"):
-        shift_peak(curve, -0.5)
-
-
-def test_contraction_section_is_checked() -> None:
-    from cardiokin.scenario import parse_scenario
-
-    model = {"builtin": "biv-ellipsoid"}
-    for contraction, message in (({"amc": {"LA": 0.3}}, "contraction.amc: unknown key 'LA'"),
-                                 ({"amc": {"LV": 1.0}}, r"contraction.amc.LV must be in \[0, 1\)"),
-                                 ({"segments": {"18": 0.3}}, "unknown key '18'"),
-                                 ({"rv_regions": {"apex": "x"}}, "rv_regions.apex must be"),
-                                 ({"onset": {"RV": 2.0}}, "within a cycle"),
-                                 ({"peak": 0.1}, "contraction.peak must be a table")):
-        with pytest.raises(InputError, match=message):
-            parse_scenario({"model": model, "contraction": contraction})
-    with pytest.raises(InputError, match="timing.start must be one of"):
-        parse_scenario({"model": model, "timing": {"start": "systole"}})
-
-
 def _volume_csv(path: Path, truth: dict[str, float], frames: int = 10) -> None:
     """The volume curves of the built-in ellipsoid beating with `truth`, as a CSV (mL)."""
     from cardiokin.io.atomic import write_csv

@@ -108,12 +108,17 @@ class RegionalContraction:
         if table in ("segments", "rv_regions") and self.no_regions is not None:
             raise InputError(f"contraction.{table}.{key}: the model has no regions: "
                              f"{self.no_regions}")
-        if table == "segments":
-            lv = self._chamber("LV", f"contraction.segments.{key}")
-            return lv[self.segment[lv] == int(key)]
-        if table == "rv_regions":
-            rv = self._chamber("RV", f"contraction.rv_regions.{key}")
-            return rv[self.rv_region[rv] == key]
+        if table in ("segments", "rv_regions"):
+            where = f"contraction.{table}.{key}"
+            if table == "segments":
+                lv = self._chamber("LV", where)
+                part = lv[self.segment[lv] == int(key)]
+            else:
+                rv = self._chamber("RV", where)
+                part = rv[self.rv_region[rv] == key]
+            if not part.size:
+                raise InputError(f"{where}: no vertex of the model lies in it (too coarse)")
+            return part
         if table not in ("amc", "onset", "peak"):
             raise InputError(f"contraction.{table}: no such table; known: amc, segments, "
                              "rv_regions, onset, peak")
