@@ -54,7 +54,8 @@ def add_parser(sub: Any, name: str) -> None:
                    "volume-curve CSV (the model then comes from --scenario, else the built-in "
                    "four-chamber heart)")
     p.add_argument("--scenario", metavar="FILE", help="scenario .toml for the solver, fibres, "
-                   "timing and activation (its [model] is replaced by the observed frame)")
+                   "timing, activation and supports (its [model] is replaced by the observed "
+                   "frame unless --scenario-model; its [contraction] by the fit's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    dest="overrides", help="change one scenario key (repeatable)")
     p.add_argument("--params", default="chambers", metavar="LIST",
