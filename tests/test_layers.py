@@ -29,7 +29,7 @@ LAYERS: list[dict[str, tuple[str, ...]]] = [
     {"io": ("cardiokin.io",),
      "measures": ("cardiokin.measures",)},
     {"anatomy": ("cardiokin.geometry.anatomy",)},
-    {"assembly": ("cardiokin.assembly",),
+    {"assembly": ("cardiokin.assembly", "cardiokin.regional"),
      "figures": ("cardiokin.figures",),
      "bench": ("cardiokin.bench",)},
     {"experiments": ("cardiokin.experiments", "cardiokin.sweep", "cardiokin.fit"),
