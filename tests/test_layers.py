@@ -16,7 +16,7 @@ LAYERS: list[dict[str, tuple[str, ...]]] = [
     {"foundation": ("cardiokin._core", "cardiokin._version", "cardiokin.errors", "cardiokin.labels",
                     "cardiokin.params", "cardiokin.checks", "cardiokin.limits",
                     "cardiokin.signals", "cardiokin.documents")},
-    {"mesh primitives": ("cardiokin.mesh", "cardiokin.axes"),
+    {"mesh primitives": ("cardiokin.mesh", "cardiokin.axes", "cardiokin.ordering"),
      "curves": ("cardiokin.curves",)},
     {"model": ("cardiokin.model",)},
     {"model building": ("cardiokin.geometry", "cardiokin.fibers", "cardiokin.landmarks",

@@ -123,7 +123,8 @@ def test_step_is_the_core_step_at_the_end_of_the_frame(cylinder: Model) -> None:
     kwargs: dict[str, Any] = {"max_contraction": 0.3, "stiffness_iterations": 3, "dt": 0.05,
                               "damping": 0.5, "gravity": (0.0, -100.0, 50.0),
                               "volume_preservation": False, "weights": "isotropic"}
-    sim = Simulation(cylinder, curve=curve, threads=1, **kwargs)
+    # Unreordered: the reordered core sums in another order (tests/test_ordering.py).
+    sim = Simulation(cylinder, curve=curve, threads=1, reorder_vertices=False, **kwargs)
     core = _core.Solver(cylinder.points, cylinder.tets, cylinder.fibers, cylinder.masses,
                         "isotropic", 1)
     t = 0.0
@@ -462,7 +463,7 @@ RECORDED = {"max_contraction": "max_contraction", "curve": "curve", "curves": "c
             "cycle": "cycle_s", "dt": "dt_s", "stiffness_iterations": "stiffness_iterations",
             "weights": "weights", "damping": "damping", "gravity": "gravity_mm_s2",
             "volume_preservation": "volume_preservation", "threads": "threads",
-            "supports": "supports"}
+            "supports": "supports", "reorder_vertices": "reorder_vertices"}
 
 
 def test_parameters_are_json_and_complete(layered: Model) -> None:

@@ -21,6 +21,7 @@ from cardiokin.checks import flag, float_array, index_array, real, show
 from cardiokin.curves import ContractionCurve
 from cardiokin.errors import InputError, SimulationError
 from cardiokin.model import Model
+from cardiokin.ordering import VertexOrder
 from cardiokin.params import SolverParams, Weights
 from cardiokin.signals import uninterrupted
 from cardiokin.supports import Supports
@@ -58,6 +59,9 @@ class Simulation:
     holds the model as the pericardium and anchors do; None lets it float.
     `vertex_max_contraction` (per vertex, each in [0, 1)) replaces the one A^mc of
     the solver parameters region by region (per chamber, per AHA segment).
+    `reorder_vertices` numbers the vertices inside the core in reverse Cuthill–McKee order
+    for memory locality (`cardiokin.ordering`); every argument and result stays in the
+    model's numbering, and the run differs from the unreordered one by rounding only.
     """
 
     def __init__(
@@ -79,6 +83,7 @@ class Simulation:
         volume_preservation: bool = SolverParams.volume_preservation,
         threads: int = SolverParams.threads,
         supports: Supports | None = None,
+        reorder_vertices: bool = True,
     ) -> None:
         """The solver keywords make `self.params` (a SolverParams, checked there); the others
         are the timing (class docstring). `Simulation.from_params` takes a SolverParams."""
@@ -102,21 +107,31 @@ class Simulation:
         self.time = 0.0
         self.frame = 0
         self._measures: dict[str, Measure] = {}
+        fibers = model.require_fibers()
+        self.reorder_vertices = flag("reorder_vertices", reorder_vertices)
+        self._order = (VertexOrder.of_mesh(model.n_vertices, model.tets)
+                       if self.reorder_vertices
+                       else VertexOrder.identity(model.n_vertices))
+        o = self._order
         try:
-            self._solver = _core.Solver(model.points, model.tets, model.require_fibers(),
-                                        model.masses, self.params.weights, self.params.threads)
+            self._solver = _core.Solver(o.to_internal(model.points), o.renumber(model.tets),
+                                        o.to_internal(fibers), o.to_internal(model.masses),
+                                        self.params.weights, self.params.threads)
         except ValueError as exc:
-            raise InputError(f"the core refused the model: {exc}") from exc
+            raise InputError(f"the core refused the model: {o.user_message(str(exc))}") from exc
         self.supports = supports
         self._corrections = _Corrections()
         if supports is not None:
             supports.validate_for(model)
             try:
-                self._solver.set_supports(supports.surface, supports.sliding,
+                self._solver.set_supports(o.renumber(supports.surface),
+                                          o.renumber(supports.sliding),
                                           supports.sliding_stiffness,
-                                          supports.anchored, supports.anchor_stiffness)
+                                          o.renumber(supports.anchored),
+                                          supports.anchor_stiffness)
             except ValueError as exc:
-                raise InputError(f"the core refused the supports: {exc}") from exc
+                raise InputError(
+                    f"the core refused the supports: {o.user_message(str(exc))}") from exc
 
     @classmethod
     def from_params(cls, model: Model, params: SolverParams, **timing: Any) -> Simulation:
@@ -152,24 +167,24 @@ class Simulation:
         mask = np.zeros((n, 3), dtype=bool)
         for axis in axes:
             mask[index, "xyz".index(axis)] = True
-        self._solver.set_fixed(mask)
+        self._solver.set_fixed(self._order.to_internal(mask))
 
     def set_forces(self, forces: npt.ArrayLike) -> None:
         """External forces (µN), one row per vertex, kept until changed."""
         n = self.model.n_vertices
         f = float_array("forces", forces, (n, 3), f"({n}, 3)")
         try:
-            self._solver.set_forces(f)
+            self._solver.set_forces(self._order.to_internal(f))
         except ValueError as exc:
-            raise InputError(str(exc)) from exc
+            raise InputError(self._order.user_message(str(exc))) from exc
 
     @property
     def positions(self) -> FloatArray:
-        return np.asarray(self._solver.positions)
+        return self._order.to_user(self._solver.positions)
 
     @property
     def velocities(self) -> FloatArray:
-        return np.asarray(self._solver.velocities)
+        return self._order.to_user(self._solver.velocities)
 
     @property
     def memory_bytes(self) -> int:
@@ -196,11 +211,12 @@ class Simulation:
         contraction, max_contraction = self._scaled(self.contraction_at(self.time + p.dt))
         start = _time.perf_counter()
         try:
-            self._solver.step(contraction, max_contraction, p.stiffness_iterations, p.dt,
+            self._solver.step(self._order.to_internal(contraction), max_contraction,
+                              p.stiffness_iterations, p.dt,
                               p.damping, p.gravity, p.volume_preservation)
         except (ValueError, RuntimeError) as exc:
             raise SimulationError(f"frame {self.frame + 1} (t = {self.time + p.dt:.4f} s) "
-                                  f"failed: {exc}") from exc
+                                  f"failed: {self._order.user_message(str(exc))}") from exc
         elapsed = _time.perf_counter() - start
         self.time += p.dt
         self.frame += 1
@@ -275,9 +291,10 @@ class Simulation:
         x = float_array("positions", positions, (n, 3), f"({n}, 3)")
         v = float_array("velocities", velocities, (n, 3), f"({n}, 3)")
         try:
-            self._solver.set_state(x, v)
+            self._solver.set_state(self._order.to_internal(x), self._order.to_internal(v))
         except ValueError as exc:
-            raise InputError(f"cannot restore frame {frame}: {exc}") from exc
+            raise InputError(f"cannot restore frame {frame}: "
+                             f"{self._order.user_message(str(exc))}") from exc
         self.frame = int(frame)
         self.time = real("time", time)
 
@@ -337,6 +354,7 @@ class Simulation:
             "activation_delay_s": _delay_summary(self.activation_delay),
             "threads": int(self._solver.threads),
             "supports": None if self.supports is None else self.supports.describe(),
+            "reorder_vertices": self.reorder_vertices,
         }
 
 

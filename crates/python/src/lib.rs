@@ -416,6 +416,32 @@ fn cavity_volume(
     Ok(cardiokin_core::cavity::cavity_volume(&x, &tris, &parts))
 }
 
+/// The reverse Cuthill–McKee order of a tet mesh: `order[i]` is the vertex to place at i
+/// (see `cardiokin_core::reorder`).
+#[pyfunction]
+fn vertex_order<'py>(
+    py: Python<'py>,
+    n_vertices: usize,
+    tets: PyReadonlyArray2<i64>,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let tets = tets4(&tets)?;
+    let order = py
+        .allow_threads(|| cardiokin_core::reorder::reverse_cuthill_mckee(n_vertices, &tets))
+        .map_err(to_py)?;
+    Ok(order
+        .user_of_internal
+        .iter()
+        .map(|&u| u as i64)
+        .collect::<Vec<_>>()
+        .into_pyarray(py))
+}
+
+/// The largest index difference between two vertices of one tet.
+#[pyfunction]
+fn bandwidth(tets: PyReadonlyArray2<i64>) -> PyResult<u32> {
+    Ok(cardiokin_core::reorder::bandwidth(&tets4(&tets)?))
+}
+
 /// `StepParams::default()` by field name (units s, mm/s²).
 #[pyfunction]
 fn step_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
@@ -438,6 +464,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(step_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(curve_values, m)?)?;
     m.add_function(wrap_pyfunction!(cavity_volume, m)?)?;
+    m.add_function(wrap_pyfunction!(vertex_order, m)?)?;
+    m.add_function(wrap_pyfunction!(bandwidth, m)?)?;
     m.add("MIN_PHASE_GAP", cardiokin_core::curve::MIN_PHASE_GAP)?;
     Ok(())
 }
