@@ -96,7 +96,8 @@ fuzz: $(CORE)
 		--hypothesis-show-statistics
 
 bench: build
-	$(BIN)/cardiokin bench --sweep-workers 1 2 --json out/bench.json
+	$(BIN)/cardiokin bench --hearts A B C --shuffled 29000 --wasm $(WASM) --sweep-workers 1 2 \
+		--json out/bench.json
 	web/scripts/ensure-chromium
 	cd web && npm run bench
 

@@ -31,7 +31,8 @@ SMALL = ["--resolution", "3", "16", "5"]
 CASE_KEYS = {"ejection_fraction", "max_wall_thickness_ratio", "min_length_ratio",
              "max_length_ratio", "min_volume_ratio", "max_slant_angle_deg"}
 BENCH_KEYS = {"vertices", "stiffness_iterations", "threads", "ms_per_frame",
-              "bytes_per_vertex", "setup_s"}
+              "bytes_per_vertex", "setup_s", "mesh", "backend", "precision", "isa",
+              "vertex_order", "ratio"}
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 

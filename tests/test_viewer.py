@@ -20,6 +20,7 @@ from cardiokin.cli import main
 from cardiokin.io.formats import write_model
 from cardiokin.io.web_model import read_web_model
 from cardiokin.model import Model
+from cardiokin.ordering import VertexOrder
 from meshes import block_mesh, smooth_fibers
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,10 +80,11 @@ def test_a_model_file_is_accepted_with_its_fibres(tmp_path: Path,
     assert main(["export-web", str(tmp_path / "site"), "--model-only", "--model",
                  str(tmp_path / "block.vtu")]) == 0
     web = read_web_model(tmp_path / "site" / "model")
+    order = VertexOrder.of_mesh(len(points), tets)  # the core's numbering, as written
     # Positions written as float64 and read back: equal up to round-off (default rtol 1e-7).
-    np.testing.assert_allclose(web.arrays["positions"], points)
+    np.testing.assert_allclose(order.to_user(web.arrays["positions"]), points)
     # The file's own fibres (as written, in float64), not rule-based ones.
-    np.testing.assert_allclose(web.arrays["fibers"], fibers, atol=1e-12)
+    np.testing.assert_allclose(order.to_user(web.arrays["fibers"]), fibers, atol=1e-12)
 
 
 def test_without_the_built_app_both_commands_say_how_to_build_it(

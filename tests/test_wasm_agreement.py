@@ -15,6 +15,7 @@ import pytest
 from cardiokin.assembly import build_model, build_supports, build_timing
 from cardiokin.measures.chambers import chamber_volume_ml
 from cardiokin.model import Model
+from cardiokin.ordering import VertexOrder
 from cardiokin.params import SolverParams
 from cardiokin.scenario import parse_scenario
 from cardiokin.simulation import Simulation
@@ -72,6 +73,9 @@ def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverPar
     supports = supports if held else None
     write_web_model(tmp_path, model, timing, kwargs, activation, params, supports)
     wasm, positions = run_wasm(tmp_path, FRAMES)
+    # The web model is written in the core's vertex order; the Simulation answers in the
+    # model's own.
+    order = VertexOrder.of_mesh(model.n_vertices, model.tets)
     sim = Simulation(model, max_contraction=params.max_contraction, dt=params.dt,
                      stiffness_iterations=params.stiffness_iterations, weights=params.weights,
                      damping=params.damping, volume_preservation=params.volume_preservation,
@@ -80,7 +84,7 @@ def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverPar
     for f in range(FRAMES):
         sim.step()
         assert wasm["times"][f + 1] == sim.time  # the same clock, added up the same way
-        gap = np.abs(positions[f] - sim.positions).max()
+        gap = np.abs(order.to_user(positions[f]) - sim.positions).max()
         assert gap <= POSITION_TOLERANCE_MM, f"frame {f + 1}: {gap} mm"
         moved = max(moved, float(np.abs(sim.positions - model.points).max()))
     assert moved > 1.0  # the heart did beat (mm), so the agreement is not trivial

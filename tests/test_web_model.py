@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cardiokin import _core
 from cardiokin.assembly import build_model, build_supports, build_timing
 from cardiokin.curves import ContractionCurve
 from cardiokin.errors import InputError
@@ -18,11 +19,17 @@ from cardiokin.measures.chambers import chamber_volume_ml
 from cardiokin.measures.lv import LVMeasures
 from cardiokin.measures.volume import closed_cavity_volume
 from cardiokin.model import Model
+from cardiokin.ordering import VertexOrder
 from cardiokin.params import SolverParams
 from cardiokin.scenario import parse_scenario
 from cardiokin.simulation import Simulation
 from cardiokin.timing import default_timing
-from cardiokin.viewer.prepare import fallback_depth, write_web_model
+from cardiokin.viewer.prepare import (
+    NOT_VERTEX_INDEXED,
+    PER_VERTEX,
+    fallback_depth,
+    write_web_model,
+)
 from meshes import block_mesh, smooth_fibers
 
 
@@ -39,6 +46,19 @@ def heart(tmp_path_factory: pytest.TempPathFactory) -> tuple[Model, Path]:
     return model, folder
 
 
+def in_model_order(web: WebModel, model: Model) -> dict[str, np.ndarray]:
+    """The web model's arrays in the model's vertex numbering (it is written in the core's,
+    `cardiokin.ordering`)."""
+    order = VertexOrder.of_mesh(model.n_vertices, model.tets)
+
+    def back(name: str, a: np.ndarray) -> np.ndarray:
+        if name in PER_VERTEX:
+            return order.to_user(a)
+        return a if name in NOT_VERTEX_INDEXED else order.user_of_internal[a.astype(np.int64)]
+
+    return {name: back(name, a) for name, a in web.arrays.items()}
+
+
 def block_model() -> Model:
     points, tets = block_mesh(2, 1, 1, spacing=2.0, jitter=0.05)
     return Model(points, tets, fibers=smooth_fibers(points), labels=np.arange(12) % 3,
@@ -48,7 +68,7 @@ def block_model() -> Model:
 def test_arrays_read_back_exactly_with_their_dtypes(heart: tuple[Model, Path]) -> None:
     model, folder = heart
     web = read_web_model(folder)
-    a = web.arrays
+    a = in_model_order(web, model)
     np.testing.assert_array_equal(a["positions"], model.points)
     np.testing.assert_array_equal(a["tets"], model.tets)
     np.testing.assert_array_equal(a["fibers"], model.fibers)  # type: ignore[arg-type]
@@ -57,7 +77,7 @@ def test_arrays_read_back_exactly_with_their_dtypes(heart: tuple[Model, Path]) -
     np.testing.assert_array_equal(a["cell_labels"], model.cell_labels)  # type: ignore[arg-type]
     np.testing.assert_array_equal(a["boundary"], model.boundary_triangles())
     np.testing.assert_array_equal(a["depth"], model.point_data["depth"].astype(np.float32))
-    assert {k: str(v.dtype) for k, v in a.items() if k in ("positions", "tets", "labels",
+    assert {k: str(v.dtype) for k, v in web.arrays.items() if k in ("positions", "tets", "labels",
                                                            "activation")} == {
         "positions": "float64", "tets": "uint32", "labels": "uint8", "activation": "float32"}
     assert all(e["offset"] % 8 == 0 for e in web.meta["arrays"].values())
@@ -76,14 +96,23 @@ def test_the_supports_read_back_and_a_floating_heart_says_so(heart: tuple[Model,
     timing, kwargs, activation = build_timing(model, s)
     write_web_model(tmp_path, model, timing, kwargs, activation, supports=supports)
     web = read_web_model(tmp_path)
+    arrays = in_model_order(web, model)
     b = web.meta["boundary"]
     assert b["pericardium"] is True and b["anchor_stiffness"] == supports.anchor_stiffness
     assert b["anchors"] == supports.anchors and b["stiffness_profile"] == "apex-to-base"
-    np.testing.assert_array_equal(web.arrays[b["stiffness"]], supports.stiffness)
-    np.testing.assert_array_equal(web.arrays[b["surface"]], supports.surface)
-    np.testing.assert_array_equal(web.arrays[b["sliding"]], supports.sliding)
-    np.testing.assert_array_equal(web.arrays[b["anchored"]], supports.anchored)
+    np.testing.assert_array_equal(arrays[b["stiffness"]], supports.stiffness)
+    np.testing.assert_array_equal(arrays[b["surface"]], supports.surface)
+    np.testing.assert_array_equal(arrays[b["sliding"]], supports.sliding)
+    np.testing.assert_array_equal(arrays[b["anchored"]], supports.anchored)
     assert web.arrays[b["sliding"]].dtype == np.uint32
+
+
+def test_the_model_is_written_in_the_cores_vertex_order(heart: tuple[Model, Path]) -> None:
+    model, folder = heart
+    tets = read_web_model(folder).arrays["tets"].astype(np.int64)
+    order = VertexOrder.of_mesh(model.n_vertices, model.tets)
+    np.testing.assert_array_equal(tets, order.renumber(model.tets))
+    assert _core.bandwidth(tets) < _core.bandwidth(model.tets)  # the point of writing it so
 
 
 def test_timing_and_solver_metadata_rebuild_the_simulation_timing(
@@ -105,12 +134,13 @@ def test_chamber_openings_close_each_cavity_as_the_native_measure(
         heart: tuple[Model, Path]) -> None:
     model, folder = heart
     web = read_web_model(folder)
+    arrays = in_model_order(web, model)
     assert set(web.meta["chambers"]) == {"LV", "RV", "LA", "RA"}
     x = model.points * np.array([1.1, 0.9, 1.05])  # a deformed state, not only the rest one
     for chamber, entry in web.meta["chambers"].items():
-        tris = web.arrays[entry["triangles"]].astype(np.int64)
+        tris = arrays[entry["triangles"]].astype(np.int64)
         np.testing.assert_array_equal(tris, model.surfaces[entry["triangles"]])
-        loops = [web.arrays[o].astype(np.int64) for o in entry["openings"]]
+        loops = [arrays[o].astype(np.int64) for o in entry["openings"]]
         assert loops, chamber
         # The fan of docs/web.md, built here from the stored loops.
         lids = []
@@ -129,7 +159,7 @@ def test_chamber_openings_close_each_cavity_as_the_native_measure(
 def test_wall_thickness_pairs_give_the_lv_measure_at_rest_and_over_a_beat(
         heart: tuple[Model, Path]) -> None:
     model, folder = heart
-    pairs = read_web_model(folder).arrays["lv_thickness_pairs"].astype(np.int64)
+    pairs = in_model_order(read_web_model(folder), model)["lv_thickness_pairs"]
     lv = LVMeasures(model)
     sim = Simulation(model, dt=0.1, stiffness_iterations=3, cycle=1.1, threads=1)
     states = [model.points]
@@ -183,7 +213,7 @@ def test_delays_come_from_the_simulation_kwargs(tmp_path: Path) -> None:
     tau = np.linspace(0.1, 0.3, model.n_vertices)
     kwargs = timing.simulation_kwargs(model, tau)
     write_web_model(tmp_path, model, timing, kwargs, tau)
-    a = read_web_model(tmp_path).arrays
+    a = in_model_order(read_web_model(tmp_path), model)
     np.testing.assert_array_equal(a["delay"], kwargs["activation_delay"])
     np.testing.assert_array_equal(a["activation"], tau.astype(np.float32))
 

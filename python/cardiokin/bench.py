@@ -1,7 +1,14 @@
 """The benchmark of the kinematic core: ms/frame at M = 10 on structured LV cylinders of
 about 1.2k–115k vertices, with 1 and 2 threads, floating and held by a pericardium (its
 epicardium sliding on the rest epicardium, `cardiokin.supports`), solver memory per vertex,
-setup time, and the same frame by the NumPy oracle for the speed-up ratio.
+setup time, and the same frame by the NumPy oracle for the speed-up ratio. Any other model
+(the built-in hearts, imported or shuffled meshes) is timed in both vertex orders (the
+core's reverse Cuthill–McKee and the model's own), and a wasm build under node.
+
+Every row carries its mesh, backend, precision and SIMD level, and its `ratio`: its
+ms/frame over that of the reference path (native, REFERENCE_PRECISION, REFERENCE_ISA, one
+thread, RCM order) on the same mesh in the same run, which holds on a loaded machine where
+the times themselves do not.
 
 A benchmark, never a test: numbers depend on the machine and on what else runs on it, so
 each timing is the median of several frames after a warm-up frame.
@@ -9,19 +16,36 @@ each timing is the median of several frames after a warm-up frame.
 
 from __future__ import annotations
 
+import json
+import math
+import subprocess
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
 from cardiokin import _core, limits
+from cardiokin.errors import InputError
 from cardiokin.geometry import cylinder_for_vertices, lv_cylinder
 from cardiokin.model import Model
+from cardiokin.ordering import VertexOrder
+from cardiokin.simulation import core_solver, hold, vertex_order
 from cardiokin.supports import Supports
 
 SIZES = (1200, 2500, 7000, 29000, 115000)
 THREADS = (1, 2)
+
+#: The core's one path today: f64 throughout and no runtime SIMD dispatch (its four-lane
+#: arithmetic is portable code at the build's baseline). The one source of every native
+#: row's precision and isa, and the path every ratio is taken against.
+REFERENCE_PRECISION = "f64"
+REFERENCE_ISA = "scalar"
+#: The wasm build's SIMD level (.cargo/config.toml: 128-bit lanes).
+WASM_ISA = "simd128"
+#: The two vertex orders a row may time (`cardiokin.ordering`).
+ORDERS = {"rcm": True, "given": False}
 
 
 @dataclass
@@ -34,6 +58,13 @@ class BenchRow:
     setup_s: float
     pairs_per_vertex: float
     solver: str = "core"
+    mesh: str = "cylinder"
+    backend: str = "native"
+    precision: str = REFERENCE_PRECISION
+    isa: str = REFERENCE_ISA
+    vertex_order: str = "rcm"
+    #: ms_per_frame over the reference row's (module docstring); NaN without one.
+    ratio: float = math.nan
 
 
 def model_of_size(n_target: int) -> Model:
@@ -41,43 +72,93 @@ def model_of_size(n_target: int) -> Model:
     return lv_cylinder(radial=radial, circumferential=circumferential, axial=axial)
 
 
-def time_core(model: Model, threads: int, iterations: int, frames: int) -> BenchRow:
+def shuffled(model: Model, seed: int = 0) -> Model:
+    """The same mesh with its vertices numbered at random (what an unordered file gives)."""
+    o = VertexOrder.from_order(np.random.default_rng(seed).permutation(model.n_vertices))
+    return Model(o.to_internal(model.points), o.renumber(model.tets),
+                 fibers=o.to_internal(model.require_fibers()), labels=o.to_internal(model.labels),
+                 masses=o.to_internal(model.masses), label_names=model.label_names,
+                 name=f"{model.name} (shuffled)")
+
+
+def time_core(model: Model, threads: int, iterations: int, frames: int,
+              reorder: bool = True) -> BenchRow:
     """The floating model's frame (see `time_cores`)."""
-    return time_cores(model, threads, iterations, frames)[0]
+    order = "rcm" if reorder else "given"
+    return time_cores(model, threads, iterations, frames, orders=(order,))[0]
 
 
 def time_cores(model: Model, threads: int, iterations: int, frames: int,
-               pericardium: bool = False) -> list[BenchRow]:
-    """ms/frame of the core on `model`, and with `pericardium` also of the same model held by
-    `Supports.pericardium`; their frames alternate, so that a load on the machine slows both
-    alike and the cost of the supports is their difference."""
+               pericardium: bool = False, orders: Sequence[str] = ("rcm",),
+               mesh: str = "cylinder") -> list[BenchRow]:
+    """ms/frame of the core on `model` in each vertex order of `orders` (ORDERS), and with
+    `pericardium` also of the same model held by `Supports.pericardium` (RCM order); their
+    frames alternate, so that a load on the machine slows them alike and the cost of the
+    supports or of an order is their difference."""
     threads = limits.thread_count(threads)
     iterations = limits.stiffness_iterations(iterations)
     limits.check_frame_work(model.n_vertices, iterations)
+    variants = [("core", False, order) for order in orders]
+    variants += [("core+pericardium", True, "rcm")] if pericardium else []
     solvers, rows = [], []
-    for held in (False, True)[:1 + pericardium]:
+    for name, held, order_name in variants:
         start = time.perf_counter()
-        solver = _core.Solver(model.points, model.tets, model.require_fibers(), model.masses,
-                              "anisotropic", threads)
+        order = vertex_order(model, ORDERS[order_name])
+        solver = core_solver(model, order, threads=threads)
         if held:
-            s = Supports.pericardium(model)
-            solver.set_supports(s.surface, s.sliding, s.sliding_stiffness, s.anchored,
-                                s.anchor_stiffness)
-        name = "core+pericardium" if held else "core"
-        solvers.append((solver, time.perf_counter() - start, name))
+            hold(solver, Supports.pericardium(model), order)
+        solvers.append((solver, time.perf_counter() - start, name, order_name))
     contraction = np.full(model.n_vertices, 0.8)
     times: list[list[float]] = [[] for _ in solvers]
     for _ in range(frames + 1):  # the first frame warms caches and the thread pool
-        for (solver, _, _), spent in zip(solvers, times, strict=True):
+        for (solver, *_), spent in zip(solvers, times, strict=True):
             start = time.perf_counter()
             solver.step(contraction, 0.5, iterations, 0.01)
             spent.append(time.perf_counter() - start)
     pairs = len(solvers[0][0].region_members) / model.n_vertices
-    for (solver, setup, name), spent in zip(solvers, times, strict=True):
+    for (solver, setup, name, order_name), spent in zip(solvers, times, strict=True):
         rows.append(BenchRow(model.n_vertices, iterations, threads,
                              1e3 * float(np.median(spent[1:])),
-                             solver.memory_bytes / model.n_vertices, setup, pairs, name))
+                             solver.memory_bytes / model.n_vertices, setup, pairs, name,
+                             mesh=mesh, vertex_order=order_name))
     return rows
+
+
+def time_wasm(node: str, runner: Path, wasm: Path, model_folder: Path, mesh: str,
+              iterations: int, frames: int) -> BenchRow:
+    """ms/frame (median) of the wasm core (one thread) on a web model folder under node, by
+    `web/scripts/run-wasm.mjs`: the page's model (RCM-ordered by the export) and timing."""
+    command = [node, str(runner), "--wasm", str(wasm), "--model", str(model_folder),
+               "--frames", str(frames), "--iterations", str(iterations),
+               "--warmup", str(WASM_WARMUP_FRAMES)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=3600)
+    if done.returncode != 0:
+        raise InputError(f"the wasm run of {mesh} failed: {done.stderr.strip()[-500:]}")
+    out = json.loads(done.stdout)
+    return BenchRow(int(out["vertices"]), iterations, 1, float(out["ms_per_frame"]),
+                    math.nan, math.nan, math.nan, mesh=mesh, backend="wasm", isa=WASM_ISA)
+
+
+#: V8 runs new wasm on its baseline compiler until the optimised code is ready
+#: (run-wasm.mjs): frames stepped before timing.
+WASM_WARMUP_FRAMES = 20
+
+
+def is_reference(r: BenchRow) -> bool:
+    return (r.solver == "core" and r.backend == "native" and r.threads == 1
+            and r.precision == REFERENCE_PRECISION and r.isa == REFERENCE_ISA
+            and r.vertex_order == "rcm")
+
+
+def with_ratios(rows: Sequence[BenchRow]) -> list[BenchRow]:
+    """The rows with `ratio` set: ms/frame over the reference row's of the same mesh,
+    vertex count and M (NaN where the run has none)."""
+    reference = {(r.mesh, r.vertices, r.stiffness_iterations): r.ms_per_frame
+                 for r in rows if is_reference(r)}
+    for r in rows:
+        ref = reference.get((r.mesh, r.vertices, r.stiffness_iterations))
+        r.ratio = r.ms_per_frame / ref if ref else math.nan
+    return list(rows)
 
 
 def time_oracle(model: Model, iterations: int) -> BenchRow | None:
@@ -94,64 +175,83 @@ def time_oracle(model: Model, iterations: int) -> BenchRow | None:
                 True)
     elapsed = time.perf_counter() - start
     return BenchRow(model.n_vertices, iterations, 1, 1e3 * elapsed, float("nan"), setup,
-                    float("nan"), solver="numpy-oracle")
+                    float("nan"), solver="numpy-oracle", vertex_order="given")
 
 
 def run_bench(sizes: Sequence[int] = SIZES, threads: Sequence[int] = THREADS,
               iterations: int = 10, frames: int = 7, oracle_size: int | None = 2500,
-              progress: Callable[[str], None] | None = None) -> list[BenchRow]:
-    rows = []
+              progress: Callable[[str], None] | None = None,
+              models: Sequence[tuple[str, Model]] = ()) -> list[BenchRow]:
+    """The cylinders of `sizes` (floating and held), then each of `models` (mesh name,
+    model) in both vertex orders, each at every thread count; then the oracle's frame."""
+    rows: list[BenchRow] = []
+
+    def add(new: Sequence[BenchRow]) -> None:
+        rows.extend(new)
+        if progress is not None:
+            for r in new:
+                progress(format_row(r))
+
     for n in sizes:
         model = model_of_size(n)
         for t in threads:
-            for timed in time_cores(model, t, iterations, frames, pericardium=True):
-                rows.append(timed)
-                if progress is not None:
-                    progress(format_row(timed))
+            add(time_cores(model, t, iterations, frames, pericardium=True))
+    for mesh, model in models:
+        for t in threads:
+            add(time_cores(model, t, iterations, frames, orders=tuple(ORDERS), mesh=mesh))
     if oracle_size is not None:
-        model = model_of_size(oracle_size)
-        row = time_oracle(model, iterations)
-        if row is not None:
-            rows.append(row)
-            if progress is not None:
-                progress(format_row(row))
-    return rows
+        row = time_oracle(model_of_size(oracle_size), iterations)
+        add([row] if row is not None else [])
+    return with_ratios(rows)
 
 
 def oracle_ratio(rows: Sequence[BenchRow]) -> float | None:
     """Oracle ms/frame over core ms/frame (1 thread) on the oracle's mesh."""
-    oracle_rows = [r for r in rows if r.solver == "numpy-oracle"]
-    if not oracle_rows:
-        return None
-    o = oracle_rows[0]
-    core = [r for r in rows if r.solver == "core" and r.vertices == o.vertices and r.threads == 1]
-    return o.ms_per_frame / core[0].ms_per_frame if core else None
+    ratios = [r.ratio for r in rows if r.solver == "numpy-oracle" and math.isfinite(r.ratio)]
+    return ratios[0] if ratios else None
 
 
-HEADER = ("| solver | vertices | pairs/vertex | M | threads | ms/frame | frames/s | bytes/vertex "
-          "| setup s |")
+HEADER = ("| solver | vertices | mesh | backend | precision | isa | order | pairs/vertex | M "
+          "| threads | ms/frame | ratio | frames/s | bytes/vertex | setup s |")
 
 
 def format_row(r: BenchRow) -> str:
     fps = 1e3 / r.ms_per_frame if r.ms_per_frame > 0 else float("inf")
-    return (f"| {r.solver} | {r.vertices} | {r.pairs_per_vertex:.1f} | {r.stiffness_iterations} "
-            f"| {r.threads} | {r.ms_per_frame:.2f} | {fps:.1f} | {r.bytes_per_vertex:.0f} "
-            f"| {r.setup_s:.3f} |")
+    return (f"| {r.solver} | {r.vertices} | {r.mesh} | {r.backend} | {r.precision} | {r.isa} "
+            f"| {r.vertex_order} | {r.pairs_per_vertex:.1f} | {r.stiffness_iterations} "
+            f"| {r.threads} | {r.ms_per_frame:.2f} | {r.ratio:.2f} | {fps:.1f} "
+            f"| {r.bytes_per_vertex:.0f} | {r.setup_s:.3f} |")
+
+
+def order_gains(rows: Sequence[BenchRow]) -> list[str]:
+    """(mesh, threads): the RCM order's ms/frame against the model's own, frames alternating."""
+    given = {(r.mesh, r.vertices, r.threads): r.ms_per_frame for r in rows
+             if r.solver == "core" and r.backend == "native" and r.vertex_order == "given"}
+    return [f"{r.mesh} ({r.vertices} vertices, {r.threads} thread{'s' * (r.threads > 1)}): "
+            f"{given[key]:.2f} -> {r.ms_per_frame:.2f} ms/frame "
+            f"({100 * (r.ms_per_frame / given[key] - 1):+.0f} %)"
+            for r in rows if r.solver == "core" and r.backend == "native"
+            and r.vertex_order == "rcm" and (key := (r.mesh, r.vertices, r.threads)) in given]
 
 
 def pericardium_costs(rows: Sequence[BenchRow]) -> list[float]:
     """(held − floating) / floating ms/frame for every (vertices, threads) timed both ways."""
-    free = {(r.vertices, r.threads): r.ms_per_frame for r in rows if r.solver == "core"}
-    return [r.ms_per_frame / free[(r.vertices, r.threads)] - 1.0 for r in rows
-            if r.solver == "core+pericardium" and (r.vertices, r.threads) in free]
+    free = {(r.mesh, r.vertices, r.threads): r.ms_per_frame for r in rows
+            if r.solver == "core" and r.backend == "native" and r.vertex_order == "rcm"}
+    return [r.ms_per_frame / free[key] - 1.0 for r in rows
+            if r.solver == "core+pericardium" and (key := (r.mesh, r.vertices, r.threads)) in free]
 
 
 def format_table(rows: Sequence[BenchRow]) -> str:
-    lines = [HEADER, "|" + "---|" * 9] + [format_row(r) for r in rows]
+    lines = [HEADER, "|" + "---|" * 15] + [format_row(r) for r in rows]
     costs = pericardium_costs(rows)
     if costs:
         lines.append(f"\nPericardium (frames alternating with the floating model's): "
                      f"{100 * min(costs):+.1f} % to {100 * max(costs):+.1f} % of the frame time")
+    gains = order_gains(rows)
+    if gains:
+        lines.append("\nVertex order, the model's own -> reverse Cuthill-McKee (frames "
+                     "alternating):\n" + "\n".join(f"- {g}" for g in gains))
     ratio = oracle_ratio(rows)
     if ratio is not None:
         lines.append(f"\nNumPy oracle / core (1 thread), same mesh and frame: {ratio:.0f}x")

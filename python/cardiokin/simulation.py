@@ -107,16 +107,12 @@ class Simulation:
         self.time = 0.0
         self.frame = 0
         self._measures: dict[str, Measure] = {}
-        fibers = model.require_fibers()
+        model.require_fibers()  # its own InputError, before the core's
         self.reorder_vertices = flag("reorder_vertices", reorder_vertices)
-        self._order = (VertexOrder.of_mesh(model.n_vertices, model.tets)
-                       if self.reorder_vertices
-                       else VertexOrder.identity(model.n_vertices))
+        self._order = vertex_order(model, self.reorder_vertices)
         o = self._order
         try:
-            self._solver = _core.Solver(o.to_internal(model.points), o.renumber(model.tets),
-                                        o.to_internal(fibers), o.to_internal(model.masses),
-                                        self.params.weights, self.params.threads)
+            self._solver = core_solver(model, o, self.params.weights, self.params.threads)
         except ValueError as exc:
             raise InputError(f"the core refused the model: {o.user_message(str(exc))}") from exc
         self.supports = supports
@@ -124,11 +120,7 @@ class Simulation:
         if supports is not None:
             supports.validate_for(model)
             try:
-                self._solver.set_supports(o.renumber(supports.surface),
-                                          o.renumber(supports.sliding),
-                                          supports.sliding_stiffness,
-                                          o.renumber(supports.anchored),
-                                          supports.anchor_stiffness)
+                hold(self._solver, supports, o)
             except ValueError as exc:
                 raise InputError(
                     f"the core refused the supports: {o.user_message(str(exc))}") from exc
@@ -356,6 +348,29 @@ class Simulation:
             "supports": None if self.supports is None else self.supports.describe(),
             "reorder_vertices": self.reorder_vertices,
         }
+
+
+def vertex_order(model: Model, reorder: bool = True) -> VertexOrder:
+    """The core's numbering of `model`: reverse Cuthill–McKee, or the model's own."""
+    return (VertexOrder.of_mesh(model.n_vertices, model.tets) if reorder
+            else VertexOrder.identity(model.n_vertices))
+
+
+def core_solver(model: Model, order: VertexOrder, weights: Weights = SolverParams.weights,
+                threads: int = SolverParams.threads) -> _core.Solver:
+    """The core solver of `model` with its vertices numbered by `order` (ValueError where
+    the core refuses the model)."""
+    return _core.Solver(order.to_internal(model.points), order.renumber(model.tets),
+                        order.to_internal(model.require_fibers()),
+                        order.to_internal(model.masses), weights, threads)
+
+
+def hold(solver: _core.Solver, supports: Supports, order: VertexOrder) -> None:
+    """Gives the core solver (numbered by `order`) the supports (ValueError where the core
+    refuses them)."""
+    solver.set_supports(order.renumber(supports.surface), order.renumber(supports.sliding),
+                        supports.sliding_stiffness, order.renumber(supports.anchored),
+                        supports.anchor_stiffness)
 
 
 class _Corrections:

@@ -4,24 +4,41 @@ from __future__ import annotations
 
 import argparse
 import platform
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
+from cardiokin.assembly import build_model
 from cardiokin.bench import (
     SIZES,
     THREADS,
+    BenchRow,
     format_setup,
     format_table,
+    model_of_size,
     rows_as_dicts,
     run_bench,
+    shuffled,
     time_heart_setup,
+    time_wasm,
+    with_ratios,
 )
-from cardiokin.cli._common import frame_count, positive_int, stiffness_iterations, thread_count
+from cardiokin.cli._common import (
+    cache_folder,
+    frame_count,
+    positive_int,
+    stiffness_iterations,
+    thread_count,
+)
+from cardiokin.errors import InputError
 from cardiokin.io.atomic import write_json
 from cardiokin.io.paths import check_output_folder
+from cardiokin.scenario import Scenario, load_scenario, parse_scenario
 from cardiokin.sweep.bench import RUNS as SWEEP_RUNS
 from cardiokin.sweep.bench import format_sweep_table, run_sweep_bench
+from cardiokin.viewer.export import write_model_folder
 
 HELP = "time the kinematic core at M = 10 on LV cylinders of 1.2k-115k vertices"
 
@@ -44,6 +61,21 @@ def add_parser(sub: Any, name: str) -> None:
                    "A on local Dask clusters of these worker counts, e.g. 1 2 (default: none)")
     p.add_argument("--sweep-runs", type=positive_int, default=SWEEP_RUNS, metavar="N",
                    help=f"beats per timed sweep (default {SWEEP_RUNS})")
+    p.add_argument("--hearts", nargs="*", choices=["A", "B", "C"], default=[],
+                   metavar="MODEL", help="also time the built-in four-chamber heart at these "
+                   "resolutions (unstructured meshes), in both vertex orders")
+    p.add_argument("--scenarios", nargs="*", default=[], metavar="FILE",
+                   help="also time the models of these scenario files (an imported heart), "
+                   "named by the file, in both vertex orders")
+    p.add_argument("--shuffled", type=positive_int, nargs="*", default=[], metavar="N",
+                   help="also time cylinders of about N vertices numbered at random, in both "
+                   "vertex orders")
+    p.add_argument("--wasm", metavar="FILE", help="also time the hearts and scenarios in this "
+                   "wasm build of the core (crates/wasm) under node, one thread")
+    p.add_argument("--wasm-runner", metavar="FILE", default="web/scripts/run-wasm.mjs",
+                   help="the node script that runs --wasm on a web model folder (default "
+                   "%(default)s)")
+    p.add_argument("--cache", metavar="DIR", help="model cache folder")
     p.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
 
 
@@ -54,12 +86,57 @@ def _threads(text: str) -> int:
     return value
 
 
+def _progress(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
+def _scenarios(args: argparse.Namespace) -> list[tuple[str, Scenario]]:
+    """(mesh name, scenario) of every heart and scenario file asked for."""
+    out = [(f"heart-{r}", parse_scenario({"model": {"builtin": "four-chamber",
+                                                     "resolution": r}})) for r in args.hearts]
+    return out + [(Path(f).stem, load_scenario(f)) for f in args.scenarios]
+
+
+def _wasm_tools(args: argparse.Namespace) -> tuple[str, Path, Path] | None:
+    """(node, runner, wasm file), checked before any timing; None without --wasm."""
+    if args.wasm is None:
+        return None
+    node = shutil.which("node")
+    if node is None:
+        raise InputError("--wasm needs node (Node.js 20) on the PATH")
+    for name, value in (("--wasm", args.wasm), ("--wasm-runner", args.wasm_runner)):
+        if not Path(value).is_file():
+            raise InputError(f"{name} {value}: no such file")
+    return node, Path(args.wasm_runner), Path(args.wasm)
+
+
+def _wasm_rows(wasm: tuple[str, Path, Path], scenarios: list[tuple[str, Scenario]],
+               cache: Path | None, args: argparse.Namespace) -> list[BenchRow]:
+    """Each scenario's web model (as `cardiokin export-web` writes it) timed in wasm."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="cardiokin-bench-") as folder:
+        for mesh, s in scenarios:
+            model_folder = Path(folder) / mesh
+            write_model_folder(model_folder, s, cache)
+            row = time_wasm(*wasm, model_folder, mesh, args.stiffness_iterations,
+                            args.frames)
+            _progress(f"wasm {mesh}: {row.ms_per_frame:.2f} ms/frame")
+            rows.append(row)
+    return rows
+
+
 def run(args: argparse.Namespace) -> int:
     print(f"machine: {platform.processor() or platform.machine()}, {platform.system()}",
           file=sys.stderr)
+    wasm = _wasm_tools(args)
+    cache = cache_folder(args)
+    scenarios = _scenarios(args)
+    models = [(mesh, build_model(s, cache)[0]) for mesh, s in scenarios]
+    models += [("cylinder-shuffled", shuffled(model_of_size(n))) for n in args.shuffled]
     rows = run_bench(args.sizes, args.threads, args.stiffness_iterations, args.frames,
-                     None if args.no_oracle else 2500,
-                     progress=lambda line: print(line, file=sys.stderr))
+                     None if args.no_oracle else 2500, progress=_progress, models=models)
+    if wasm is not None:
+        rows = with_ratios(rows + _wasm_rows(wasm, scenarios, cache, args))
     print(format_table(rows))
     setup = [time_heart_setup(m) for m in args.heart_setup]
     if setup:

@@ -6,6 +6,10 @@ label where the model has vertex labels only), a transmural depth for peeling (t
 model's `point_data["depth"]`, else `fallback_depth`), each chamber's endocardial
 triangles and openings (their boundary loops, which the page closes by a fan as the native
 cavity volume does) and the LV wall-thickness vertex pairs of the LV measures.
+
+The model is written in the core's vertex order (reverse Cuthill–McKee,
+`cardiokin.ordering`), as `Simulation` numbers it inside: the page never shows a vertex
+index, so it gets the locality without a permutation to undo.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from cardiokin.measures.chambers import CHAMBER_SURFACES, model_chambers
 from cardiokin.measures.lv import LVMeasures
 from cardiokin.mesh import boundary_loops
 from cardiokin.model import Model
+from cardiokin.ordering import VertexOrder
 from cardiokin.params import SolverParams
 from cardiokin.supports import Supports
 from cardiokin.timing import Timing
@@ -49,8 +54,30 @@ def write_web_model(folder: str | Path, model: Model, timing: Timing,
     pairs = lv_thickness_pairs(model)
     if pairs is not None:
         arrays["lv_thickness_pairs"] = pairs
-    return write_web_files(folder, model, arrays, chambers, timing, solver or SolverParams(),
-                           boundary)
+    order = VertexOrder.of_mesh(model.n_vertices, model.tets)
+    return write_web_files(folder, model, in_order(arrays, order), chambers, timing,
+                           solver or SolverParams(), boundary)
+
+
+#: The web model's arrays with one row per vertex; NOT_VERTEX_INDEXED are per tet or per
+#: sliding vertex; every other array holds vertex indices.
+PER_VERTEX = ("positions", "masses", "fibers", "labels", "delay", "activation", "depth")
+NOT_VERTEX_INDEXED = ("cell_labels", "sliding_stiffness")
+
+
+def in_order(arrays: Mapping[str, np.ndarray], order: VertexOrder) -> dict[str, np.ndarray]:
+    """The web model's arrays with the vertices numbered by `order`."""
+    out = {}
+    for name, arr in arrays.items():
+        if name in PER_VERTEX:
+            out[name] = order.to_internal(arr)
+        elif name in NOT_VERTEX_INDEXED:
+            out[name] = arr
+        elif np.asarray(arr).dtype.kind in "iu":
+            out[name] = order.renumber(arr)
+        else:
+            raise AssertionError(f"web model array {name!r} is neither per vertex nor indices")
+    return out
 
 
 def _core_arrays(model: Model, kwargs: Mapping[str, Any],
