@@ -66,6 +66,7 @@ def test_rows_carry_the_story_columns_and_consistent_ratios(tmp_path: Path) -> N
     shuffled = [(r["threads"], r["vertex_order"]) for r in rows if r["mesh"] != "cylinder"]
     assert shuffled == [(1, "rcm"), (1, "given"), (2, "rcm"), (2, "given")]
     check_ratios(rows)
+    assert all(0 < r["ms_fastest"] <= r["ms_per_frame"] for r in rows)  # a median's floor
     assert any(r["ratio"] != 1.0 for r in rows)  # the check above compared real pairs
     assert "| ratio |" in table and "Vertex order, the model's own -> reverse" in table
 

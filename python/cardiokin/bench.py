@@ -65,6 +65,8 @@ class BenchRow:
     vertex_order: str = "rcm"
     #: ms_per_frame over the reference row's (module docstring); NaN without one.
     ratio: float = math.nan
+    #: The fastest timed frame (ms): the closest to the cost on an idle machine.
+    ms_fastest: float = math.nan
 
 
 def model_of_size(n_target: int) -> Model:
@@ -120,7 +122,8 @@ def time_cores(model: Model, threads: int, iterations: int, frames: int,
         rows.append(BenchRow(model.n_vertices, iterations, threads,
                              1e3 * float(np.median(spent[1:])),
                              solver.memory_bytes / model.n_vertices, setup, pairs, name,
-                             mesh=mesh, vertex_order=order_name))
+                             mesh=mesh, vertex_order=order_name,
+                             ms_fastest=1e3 * min(spent[1:])))
     return rows
 
 
@@ -136,7 +139,8 @@ def time_wasm(node: str, runner: Path, wasm: Path, model_folder: Path, mesh: str
         raise InputError(f"the wasm run of {mesh} failed: {done.stderr.strip()[-500:]}")
     out = json.loads(done.stdout)
     return BenchRow(int(out["vertices"]), iterations, 1, float(out["ms_per_frame"]),
-                    math.nan, math.nan, math.nan, mesh=mesh, backend="wasm", isa=WASM_ISA)
+                    math.nan, math.nan, math.nan, mesh=mesh, backend="wasm", isa=WASM_ISA,
+                    ms_fastest=float(out["ms_fastest"]))
 
 
 #: V8 runs new wasm on its baseline compiler until the optimised code is ready
@@ -175,7 +179,8 @@ def time_oracle(model: Model, iterations: int) -> BenchRow | None:
                 True)
     elapsed = time.perf_counter() - start
     return BenchRow(model.n_vertices, iterations, 1, 1e3 * elapsed, float("nan"), setup,
-                    float("nan"), solver="numpy-oracle", vertex_order="given")
+                    float("nan"), solver="numpy-oracle", vertex_order="given",
+                    ms_fastest=1e3 * elapsed)
 
 
 def run_bench(sizes: Sequence[int] = SIZES, threads: Sequence[int] = THREADS,
@@ -212,26 +217,36 @@ def oracle_ratio(rows: Sequence[BenchRow]) -> float | None:
 
 
 HEADER = ("| solver | vertices | mesh | backend | precision | isa | order | pairs/vertex | M "
-          "| threads | ms/frame | ratio | frames/s | bytes/vertex | setup s |")
+          "| threads | ms/frame | fastest ms | ratio | frames/s | bytes/vertex | setup s |")
 
 
 def format_row(r: BenchRow) -> str:
     fps = 1e3 / r.ms_per_frame if r.ms_per_frame > 0 else float("inf")
     return (f"| {r.solver} | {r.vertices} | {r.mesh} | {r.backend} | {r.precision} | {r.isa} "
             f"| {r.vertex_order} | {r.pairs_per_vertex:.1f} | {r.stiffness_iterations} "
-            f"| {r.threads} | {r.ms_per_frame:.2f} | {r.ratio:.2f} | {fps:.1f} "
+            f"| {r.threads} | {r.ms_per_frame:.2f} | {r.ms_fastest:.2f} | {r.ratio:.2f} "
+            f"| {fps:.1f} "
             f"| {r.bytes_per_vertex:.0f} | {r.setup_s:.3f} |")
 
 
 def order_gains(rows: Sequence[BenchRow]) -> list[str]:
-    """(mesh, threads): the RCM order's ms/frame against the model's own, frames alternating."""
-    given = {(r.mesh, r.vertices, r.threads): r.ms_per_frame for r in rows
+    """(mesh, threads): the RCM order's ms/frame against the model's own, frames alternating
+    (medians, then the fastest frames)."""
+    given = {(r.mesh, r.vertices, r.threads): r for r in rows
              if r.solver == "core" and r.backend == "native" and r.vertex_order == "given"}
-    return [f"{r.mesh} ({r.vertices} vertices, {r.threads} thread{'s' * (r.threads > 1)}): "
-            f"{given[key]:.2f} -> {r.ms_per_frame:.2f} ms/frame "
-            f"({100 * (r.ms_per_frame / given[key] - 1):+.0f} %)"
-            for r in rows if r.solver == "core" and r.backend == "native"
-            and r.vertex_order == "rcm" and (key := (r.mesh, r.vertices, r.threads)) in given]
+    out = []
+    for r in rows:
+        key = (r.mesh, r.vertices, r.threads)
+        if r.solver != "core" or r.backend != "native" or r.vertex_order != "rcm" or \
+                key not in given:
+            continue
+        g = given[key]
+        out.append(f"{r.mesh} ({r.vertices} vertices, {r.threads} thread"
+                   f"{'s' * (r.threads > 1)}): median {g.ms_per_frame:.2f} -> "
+                   f"{r.ms_per_frame:.2f} ms ({100 * (r.ms_per_frame / g.ms_per_frame - 1):+.0f}"
+                   f" %), fastest {g.ms_fastest:.2f} -> {r.ms_fastest:.2f} ms "
+                   f"({100 * (r.ms_fastest / g.ms_fastest - 1):+.0f} %)")
+    return out
 
 
 def pericardium_costs(rows: Sequence[BenchRow]) -> list[float]:
@@ -243,7 +258,7 @@ def pericardium_costs(rows: Sequence[BenchRow]) -> list[float]:
 
 
 def format_table(rows: Sequence[BenchRow]) -> str:
-    lines = [HEADER, "|" + "---|" * 15] + [format_row(r) for r in rows]
+    lines = [HEADER, "|" + "---|" * 16] + [format_row(r) for r in rows]
     costs = pericardium_costs(rows)
     if costs:
         lines.append(f"\nPericardium (frames alternating with the floating model's): "

@@ -46,7 +46,7 @@ HELP = "time the kinematic core at M = 10 on LV cylinders of 1.2k-115k vertices"
 def add_parser(sub: Any, name: str) -> None:
     p = sub.add_parser(name, help=HELP, description=HELP + " with 1 and 2 threads; prints a "
                        "Markdown table (ms/frame, frames/s, solver bytes per vertex, setup s).")
-    p.add_argument("--sizes", type=positive_int, nargs="+", default=list(SIZES),
+    p.add_argument("--sizes", type=positive_int, nargs="*", default=list(SIZES),
                    metavar="N", help="approximate vertex counts")
     p.add_argument("--threads", type=_threads, nargs="+", default=list(THREADS),
                    help="thread counts, 1 up to the machine's cores")
