@@ -14,7 +14,10 @@ impl Regions {
     /// Builds the regions of a tetrahedral mesh with `n_vertices` vertices; every vertex
     /// must belong to a tetrahedron.
     pub fn from_tets(n_vertices: usize, tets: &[[u32; 4]]) -> Result<Self, CoreError> {
-        let mut edges: Vec<(u32, u32)> = Vec::with_capacity(tets.len() * 12 + n_vertices);
+        // Each tet lists its three other corners under each corner (bucketed by vertex, in
+        // one pass); each vertex's bucket, with the vertex itself, sorted and deduplicated
+        // is its region. Small sorts instead of one sort of every pair: several times faster.
+        let mut start = vec![0usize; n_vertices + 1];
         for (t, tet) in tets.iter().enumerate() {
             for &v in tet {
                 if v as usize >= n_vertices {
@@ -22,29 +25,39 @@ impl Regions {
                         "tet {t} references vertex {v}, but there are {n_vertices} vertices"
                     ));
                 }
+                start[v as usize + 1] += 3;
             }
+        }
+        if let Some(i) = (0..n_vertices).find(|&i| start[i + 1] == 0) {
+            return input(format!("vertex {i} belongs to no tetrahedron"));
+        }
+        for i in 0..n_vertices {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut buckets = vec![0u32; start[n_vertices]];
+        for tet in tets {
             for a in 0..4 {
-                for b in 0..4 {
-                    if a != b {
-                        edges.push((tet[a], tet[b]));
-                    }
+                let slot = &mut fill[tet[a] as usize];
+                for b in (0..4).filter(|&b| b != a) {
+                    buckets[*slot] = tet[b];
+                    *slot += 1;
                 }
             }
         }
-        edges.extend((0..n_vertices as u32).map(|i| (i, i)));
-        edges.sort_unstable();
-        edges.dedup();
-        let mut offsets = vec![0usize; n_vertices + 1];
-        for &(i, _) in &edges {
-            offsets[i as usize + 1] += 1;
-        }
+        let mut offsets = Vec::with_capacity(n_vertices + 1);
+        let mut members = Vec::with_capacity(start[n_vertices] / 4 + n_vertices);
+        let mut region = Vec::new();
+        offsets.push(0);
         for i in 0..n_vertices {
-            if offsets[i + 1] == 1 {
-                return input(format!("vertex {i} belongs to no tetrahedron"));
-            }
-            offsets[i + 1] += offsets[i];
+            region.clear();
+            region.extend_from_slice(&buckets[start[i]..start[i + 1]]);
+            region.push(i as u32);
+            region.sort_unstable();
+            region.dedup();
+            members.extend_from_slice(&region);
+            offsets.push(members.len());
         }
-        let members = edges.into_iter().map(|(_, j)| j).collect();
         Ok(Regions { offsets, members })
     }
 
@@ -88,6 +101,20 @@ mod tests {
             for &j in r.members_of(i) {
                 assert!(r.members_of(j as usize).contains(&(i as u32)));
             }
+        }
+    }
+
+    #[test]
+    fn every_region_is_its_vertex_and_the_sorted_corners_of_its_tets() {
+        // Against the definition, on a mesh of tets in no particular order.
+        let tets = [[4, 0, 7, 2], [7, 1, 3, 5], [2, 6, 5, 0], [3, 4, 1, 6], [0, 5, 1, 2]];
+        let r = Regions::from_tets(8, &tets).unwrap();
+        for i in 0..8u32 {
+            let mut expected: Vec<u32> = tets.iter().filter(|t| t.contains(&i)).flatten().copied().collect();
+            expected.push(i);
+            expected.sort_unstable();
+            expected.dedup();
+            assert_eq!(r.members_of(i as usize), expected.as_slice(), "region {i}");
         }
     }
 

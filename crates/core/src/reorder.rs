@@ -46,6 +46,21 @@ impl Permutation {
         }
     }
 
+    /// A fixed scrambled numbering of `n` vertices (a Fisher–Yates shuffle driven by a
+    /// linear congruential generator from `seed`): what an unordered mesh file gives, for
+    /// tests and benchmarks of the order.
+    pub fn scrambled(n: usize, seed: u64) -> Self {
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let mut state = seed;
+        for i in (1..n).rev() {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            order.swap(i, (state >> 33) as usize % (i + 1));
+        }
+        Permutation::from_order(order).expect("a shuffle is a permutation")
+    }
+
     pub fn len(&self) -> usize {
         self.user_of_internal.len()
     }
@@ -185,17 +200,8 @@ mod tests {
         (((n + 1) * (n + 1) * (n + 1)) as usize, tets)
     }
 
-    /// A fixed pseudo-random numbering (a linear congruential shuffle; no dependency).
     fn shuffled(n: usize, tets: &[[u32; 4]], seed: u64) -> Vec<[u32; 4]> {
-        let mut order: Vec<u32> = (0..n as u32).collect();
-        let mut state = seed;
-        for i in (1..n).rev() {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            order.swap(i, (state >> 33) as usize % (i + 1));
-        }
-        Permutation::from_order(order).unwrap().renumber(tets)
+        Permutation::scrambled(n, seed).renumber(tets)
     }
 
     #[test]
