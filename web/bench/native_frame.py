@@ -1,6 +1,7 @@
 """The native core's ms/frame (one thread, M = 10) on a browser model folder, for the
-ratio to the wasm frame in the browser benchmark; timed as `cardiokin bench` times the core.
-Prints one JSON object.
+ratio to the wasm frame in the browser benchmark; timed as `cardiokin bench` times its
+reference rows. Prints one JSON object, with the precision and the wasm build's SIMD level
+that the browser rows carry (`cardiokin.bench`).
 
     python web/bench/native_frame.py MODEL_DIR [FRAMES]
 """
@@ -8,7 +9,7 @@ Prints one JSON object.
 import json
 import sys
 
-from cardiokin.bench import time_core
+from cardiokin.bench import WASM_ISA, time_core
 from cardiokin.io.web_model import read_web_model
 from cardiokin.model import Model
 
@@ -18,7 +19,8 @@ def main() -> None:
     a = read_web_model(folder).arrays
     model = Model(a["positions"], a["tets"], fibers=a["fibers"], masses=a["masses"])
     row = time_core(model, threads=1, iterations=10, frames=frames)
-    print(json.dumps({"vertices": row.vertices, "native_ms_per_frame": row.ms_per_frame}))
+    print(json.dumps({"vertices": row.vertices, "native_ms_per_frame": row.ms_per_frame,
+                      "precision": row.precision, "wasm_isa": WASM_ISA}))
 
 
 if __name__ == "__main__":

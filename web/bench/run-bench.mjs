@@ -2,7 +2,9 @@
 // The browser benchmark (`npm run bench`): in headless Chromium, for the four-chamber heart
 // at resolutions A, B and C, the time to the first frame, the wasm simulation ms/frame
 // (one thread, M = 10), frames per second with rendering while it beats, and rendering
-// alone (paused). Prints a table and writes ../out/web_bench.json.
+// alone (paused). Prints a table and writes ../out/web_bench.json, whose rows carry the
+// columns of `cardiokin bench --json` (mesh, backend, precision, isa, ratio: the wasm
+// ms/frame over the native reference's on the same model, measured in the same run).
 import { execFileSync } from "node:child_process";
 import { existsSync, mkdirSync, writeFileSync } from "node:fs";
 import { cpus, loadavg } from "node:os";
@@ -79,10 +81,10 @@ async function measure(browser, url) {
 }
 
 /** The same frame in the native core (one thread), run after the browser is closed. */
-function nativeMs(resolution) {
+function native(resolution) {
   const out = execFileSync(PYTHON, [NATIVE, `${MODELS}/${resolution}/model`, String(Math.max(5, SIM_FRAMES / 3))],
     { encoding: "utf8" });
-  return JSON.parse(out).native_ms_per_frame;
+  return JSON.parse(out);
 }
 
 async function main() {
@@ -102,8 +104,11 @@ async function main() {
     await server.close();
   }
   for (const row of rows) {
-    row.native_ms_per_frame = nativeMs(row.resolution);
+    const reference = native(row.resolution);
+    row.native_ms_per_frame = reference.native_ms_per_frame;
     row.wasm_over_native = row.wasm_sim_ms_per_frame / row.native_ms_per_frame;
+    Object.assign(row, { mesh: `heart-${row.resolution}`, backend: "wasm", precision: reference.precision,
+      isa: reference.wasm_isa, threads: 1, ratio: row.wasm_over_native });
   }
   const f = (v, d = 1) => (Number.isFinite(v) ? v.toFixed(d) : "-");
   console.log("model            vertices    tets  first frame  wasm ms/frame (M=10)  native ms/frame  wasm/native  " +
