@@ -179,7 +179,7 @@ def time_oracle(model: Model, iterations: int) -> BenchRow | None:
                 True)
     elapsed = time.perf_counter() - start
     return BenchRow(model.n_vertices, iterations, 1, 1e3 * elapsed, float("nan"), setup,
-                    float("nan"), solver="numpy-oracle", vertex_order="given",
+                    float("nan"), solver="numpy-oracle", backend="numpy", vertex_order="given",
                     ms_fastest=1e3 * elapsed)
 
 

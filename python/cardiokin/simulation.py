@@ -204,8 +204,8 @@ class Simulation:
         start = _time.perf_counter()
         try:
             self._solver.step(self._order.to_internal(contraction), max_contraction,
-                              p.stiffness_iterations, p.dt,
-                              p.damping, p.gravity, p.volume_preservation)
+                              p.stiffness_iterations, p.dt, p.damping, p.gravity,
+                              p.volume_preservation)
         except (ValueError, RuntimeError) as exc:
             raise SimulationError(f"frame {self.frame + 1} (t = {self.time + p.dt:.4f} s) "
                                   f"failed: {self._order.user_message(str(exc))}") from exc
