@@ -7,6 +7,7 @@ import platform
 import shutil
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -112,12 +113,14 @@ def _wasm_tools(args: argparse.Namespace) -> tuple[str, Path, Path] | None:
 
 def _wasm_rows(wasm: tuple[str, Path, Path], scenarios: list[tuple[str, Scenario]],
                cache: Path | None, args: argparse.Namespace) -> list[BenchRow]:
-    """Each scenario's web model (as `cardiokin export-web` writes it) timed in wasm."""
+    """Each scenario's web model (as `cardiokin export-web` writes it, floating like the
+    native rows it is compared with) timed in wasm."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="cardiokin-bench-") as folder:
         for mesh, s in scenarios:
             model_folder = Path(folder) / mesh
-            write_model_folder(model_folder, s, cache)
+            floating = replace(s, boundary=replace(s.boundary, pericardium=False))
+            write_model_folder(model_folder, floating, cache)
             row = time_wasm(*wasm, model_folder, mesh, args.stiffness_iterations,
                             args.frames)
             _progress(f"wasm {mesh}: {row.ms_per_frame:.2f} ms/frame")
