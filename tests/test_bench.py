@@ -20,11 +20,13 @@ from cardiokin.bench import (
     WASM_ISA,
     BenchRow,
     is_reference,
+    time_core,
     with_ratios,
 )
 from cardiokin.cli import main
 from cardiokin.geometry import lv_cylinder
 from cardiokin.io.formats import write_model
+from cardiokin.supports import Supports
 
 ROOT = Path(__file__).resolve().parents[1]
 WASM = ROOT / "web" / "public" / "cardiokin.wasm"
@@ -75,6 +77,14 @@ def test_a_row_without_a_reference_has_no_ratio() -> None:
     lone = BenchRow(100, 10, 2, 3.0, 800.0, 0.01, 12.0, mesh="heart-A")
     [row] = with_ratios([lone])
     assert math.isnan(row.ratio)
+
+
+def test_a_held_frame_is_timed_with_the_supports_given() -> None:
+    model = lv_cylinder(radial=2, circumferential=16, axial=4)
+    free = time_core(model, 1, 2, 1)
+    held = time_core(model, 1, 2, 1, supports=Supports.pericardium(model))
+    assert (free.solver, held.solver) == ("core", "core+pericardium")
+    assert held.bytes_per_vertex > free.bytes_per_vertex  # the surface and its tracking
 
 
 @pytest.mark.skipif(shutil.which("node") is None or not WASM.is_file(),

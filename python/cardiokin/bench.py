@@ -84,17 +84,21 @@ def shuffled(model: Model, seed: int = 0) -> Model:
 
 
 def time_core(model: Model, threads: int, iterations: int, frames: int,
-              reorder: bool = True) -> BenchRow:
-    """The floating model's frame (see `time_cores`)."""
+              reorder: bool = True, supports: Supports | None = None) -> BenchRow:
+    """The model's frame (see `time_cores`), floating, or held by `supports`."""
+    if supports is not None:
+        return time_cores(model, threads, iterations, frames, pericardium=True, orders=(),
+                          supports=supports)[0]
     order = "rcm" if reorder else "given"
     return time_cores(model, threads, iterations, frames, orders=(order,))[0]
 
 
 def time_cores(model: Model, threads: int, iterations: int, frames: int,
                pericardium: bool = False, orders: Sequence[str] = ("rcm",),
-               mesh: str = "cylinder") -> list[BenchRow]:
+               mesh: str = "cylinder", supports: Supports | None = None) -> list[BenchRow]:
     """ms/frame of the core on `model` in each vertex order of `orders` (ORDERS), and with
-    `pericardium` also of the same model held by `Supports.pericardium` (RCM order); their
+    `pericardium` also of the same model held by `supports` (default
+    `Supports.pericardium(model)`; RCM order); their
     frames alternate, so that a load on the machine slows them alike and the cost of the
     supports or of an order is their difference."""
     threads = limits.thread_count(threads)
@@ -108,7 +112,7 @@ def time_cores(model: Model, threads: int, iterations: int, frames: int,
         order = vertex_order(model, ORDERS[order_name])
         solver = core_solver(model, order, threads=threads)
         if held:
-            hold(solver, Supports.pericardium(model), order)
+            hold(solver, supports or Supports.pericardium(model), order)
         solvers.append((solver, time.perf_counter() - start, name, order_name))
     contraction = np.full(model.n_vertices, 0.8)
     times: list[list[float]] = [[] for _ in solvers]
