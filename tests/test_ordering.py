@@ -9,6 +9,7 @@ import pytest
 
 from cardiokin import _core
 from cardiokin.assembly import build_model, build_supports, build_timing
+from cardiokin.bench import shuffled
 from cardiokin.errors import MeshError
 from cardiokin.geometry import lv_cylinder
 from cardiokin.model import Model
@@ -20,15 +21,6 @@ from cardiokin.simulation import Simulation
 #: (members are stored by internal index): a few ulps of ~50 mm per operation, compounded
 #: over the frames run; 1e-9 mm is far above that and far below any real difference.
 ROUNDING_MM = 1e-9
-
-
-def shuffled(model: Model, seed: int) -> Model:
-    """The same mesh with its vertices numbered at random."""
-    order = np.random.default_rng(seed).permutation(model.n_vertices)
-    o = VertexOrder.from_order(order)
-    return Model(o.to_internal(model.points), o.renumber(model.tets),
-                 fibers=o.to_internal(model.require_fibers()), labels=o.to_internal(model.labels),
-                 masses=o.to_internal(model.masses), label_names=model.label_names)
 
 
 @pytest.fixture(scope="module")
