@@ -98,9 +98,9 @@ def time_cores(model: Model, threads: int, iterations: int, frames: int,
                mesh: str = "cylinder", supports: Supports | None = None) -> list[BenchRow]:
     """ms/frame of the core on `model` in each vertex order of `orders` (ORDERS), and with
     `pericardium` also of the same model held by `supports` (default
-    `Supports.pericardium(model)`; RCM order); their
-    frames alternate, so that a load on the machine slows them alike and the cost of the
-    supports or of an order is their difference."""
+    `Supports.pericardium(model)`; RCM order); their frames alternate, so that a load on
+    the machine slows them alike and the cost of the supports or of an order is their
+    difference. The setup time includes the vertex order."""
     threads = limits.thread_count(threads)
     iterations = limits.stiffness_iterations(iterations)
     limits.check_frame_work(model.n_vertices, iterations)
