@@ -1,9 +1,10 @@
 //! Regression check for kernel rewrites: runs 24 frames on a few small meshes and writes every
 //! frame's positions (f64, little-endian) to a file; `--compare a b` prints the worst distance.
 //!
-//! Usage: `dump_frames OUT [THREADS]` or `dump_frames --compare A B`.
+//! Usage: `dump_frames OUT [THREADS [PRECISION [ISA]]]` (f64 and the widest level by default)
+//! or `dump_frames --compare A B`.
 use cardiokin_core::linalg::{tet_volume, Vec3};
-use cardiokin_core::{Solver, StepParams, WeightModel};
+use cardiokin_core::{Isa, Precision, Solver, StepParams, WeightModel};
 
 const FRAMES: usize = 24;
 
@@ -71,7 +72,7 @@ fn block(n: usize, kuhn: bool, jitter: f64, shuffle: bool, seed: u64) -> (Vec<Ve
 }
 
 /// One scenario: mesh, model, per-frame parameters; returns every frame's positions.
-fn run(case: usize, threads: usize) -> Vec<Vec3> {
+fn run(case: usize, threads: usize, precision: Precision, isa: Isa) -> Vec<Vec3> {
     let (kuhn, jitter, shuffle, model) = match case {
         0 => (true, 0.3, false, WeightModel::Anisotropic),
         1 => (false, 0.2, false, WeightModel::Anisotropic),
@@ -87,6 +88,8 @@ fn run(case: usize, threads: usize) -> Vec<Vec3> {
     let mut next = uniform(17 + case as u64);
     let masses: Vec<f64> = (0..n).map(|_| 1e-3 * (0.5 + next())).collect();
     let mut s = Solver::new(&p, &tets, &fibers, &masses, model, threads).unwrap();
+    s.set_precision(precision);
+    s.set_isa(isa).unwrap();
     if case == 1 {
         // Clamp the bottom layer, as the heart model clamps its base.
         let fixed: Vec<u8> = p.iter().map(|x| if x[2] < 1.0 { 7 } else { 0 }).collect();
@@ -139,9 +142,11 @@ fn main() {
         return;
     }
     let threads: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let precision = args.get(3).map_or(Precision::F64, |p| Precision::parse(p).unwrap());
+    let isa = args.get(4).map_or(Isa::best(), |i| Isa::parse(i).unwrap());
     let mut bytes = Vec::new();
     for case in 0..4 {
-        for x in run(case, threads).iter().flatten() {
+        for x in run(case, threads, precision, isa).iter().flatten() {
             bytes.extend_from_slice(&x.to_le_bytes());
         }
     }

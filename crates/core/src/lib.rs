@@ -14,6 +14,7 @@ pub mod lanes;
 pub mod linalg;
 mod momentum;
 mod parallel;
+pub mod precision;
 pub mod regions;
 pub mod rotation;
 pub mod solver;
@@ -22,6 +23,7 @@ pub mod volume;
 pub mod weights;
 
 pub use error::CoreError;
+pub use precision::{Isa, Precision};
 pub use regions::Regions;
 pub use solver::{Solver, StepParams};
 pub use supports::{SupportReport, SupportSpec};

@@ -348,7 +348,8 @@ fn newton_steps((e2, e3, e4): (F64x4, F64x4, F64x4), lambda: F64x4) -> (F64x4, F
 
 /// As `nearest_rotations`, for matrices already in lanes (entry [i][j] holds A_ij of the four
 /// matrices), which is how the moment gather produces them; the rotations come back in lanes.
-#[inline]
+/// Always inlined, so that it is compiled for the instruction set of the kernel calling it.
+#[inline(always)]
 pub fn nearest_rotations_lanes(a: &[[F64x4; 3]; 3], guess: [f64; LANES]) -> ([[F64x4; 3]; 3], [f64; LANES]) {
     let inv = normalisers(a);
     let scale = F64x4(inv.map(|x| x.unwrap_or(0.0)));

@@ -3,22 +3,23 @@
 //! pair's slots accumulates two regions at once in 128-bit vectors (SSE2, wasm simd128), and
 //! two pairs fill the four rotation lanes without transposes. Two lanes, not four: the twelve
 //! moment accumulators of four lanes overflow the sixteen 128-bit registers and spill every
-//! slot, which measured slower.
+//! slot, which measured slower. Weights and positions are of the kernel's float type `F`; the
+//! sums come back as f64 lanes for the rotation.
 
 use crate::lanes::{F64x4, LANES};
-use crate::linalg::Vec3;
+use crate::precision::{Float, Vec3F};
 use crate::regions::Regions;
 
 /// Regions per pair.
 const PAIR: usize = 2;
 
-pub struct RegionGroups {
+pub struct RegionGroups<F> {
     /// Slots of pair h: `offsets[h]..offsets[h + 1]`.
     offsets: Vec<u32>,
     /// Per slot, lane l: a member of region `PAIR h + l`; padding repeats the region's own
     /// vertex with weight 0, which adds exact zeros.
     members: Vec<[u32; PAIR]>,
-    weights: Vec<[f64; PAIR]>,
+    weights: Vec<[F; PAIR]>,
     n_regions: usize,
 }
 
@@ -28,7 +29,7 @@ pub struct Moments {
     pub m: [[F64x4; 3]; 3],
 }
 
-impl RegionGroups {
+impl<F: Float> RegionGroups<F> {
     /// `weights` are w_i^r in the CSR order of `regions`.
     pub fn new(regions: &Regions, weights: &[f64]) -> Self {
         let n = regions.len();
@@ -44,12 +45,12 @@ impl RegionGroups {
             let width = rs.iter().map(|&r| regions.range(r).len()).max().unwrap_or(0);
             for k in 0..width {
                 let mut slot = [0u32; PAIR];
-                let mut w = [0.0; PAIR];
+                let mut w = [F::default(); PAIR];
                 for (l, &r) in rs.iter().enumerate() {
                     let range = regions.range(r);
                     if k < range.len() {
                         slot[l] = regions.members[range.start + k];
-                        w[l] = weights[range.start + k];
+                        w[l] = F::of(weights[range.start + k]);
                     } else {
                         slot[l] = r as u32;
                     }
@@ -75,15 +76,21 @@ impl RegionGroups {
 
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        self.offsets.len() * size_of::<u32>()
-            + self.members.len() * (size_of::<[u32; PAIR]>() + size_of::<[f64; PAIR]>())
+        self.offsets.len() * size_of::<u32>() + self.members.len() * (size_of::<[u32; PAIR]>() + size_of::<[F; PAIR]>())
     }
 
     /// The moment sums of group g (four regions) from the shape `y`, relative to each region's
     /// own vertex (`anchor`) and rest centre `c0`, summed in member order as the scalar
-    /// definition.
-    #[inline]
-    pub fn moments(&self, g: usize, y: &[Vec3], rest: &[Vec3], anchor: &[Vec3; LANES], c0: &[Vec3; LANES]) -> Moments {
+    /// definition (in `F`, widened to f64 at the end).
+    #[inline(always)]
+    pub fn moments(
+        &self,
+        g: usize,
+        y: &[Vec3F<F>],
+        rest: &[Vec3F<F>],
+        anchor: &[Vec3F<F>; LANES],
+        c0: &[Vec3F<F>; LANES],
+    ) -> Moments {
         let mut sum = [F64x4([0.0; LANES]); 3];
         let mut m = [[F64x4([0.0; LANES]); 3]; 3];
         for half in 0..LANES / PAIR {
@@ -92,9 +99,9 @@ impl RegionGroups {
             let (hs, hm) = self.pair_moments(h, y, rest, &anchor[lanes.clone()], &c0[lanes]);
             for l in 0..PAIR {
                 for a in 0..3 {
-                    sum[a].0[half * PAIR + l] = hs[a][l];
+                    sum[a].0[half * PAIR + l] = hs[a][l].to_f64();
                     for b in 0..3 {
-                        m[a][b].0[half * PAIR + l] = hm[a][b][l];
+                        m[a][b].0[half * PAIR + l] = hm[a][b][l].to_f64();
                     }
                 }
             }
@@ -107,21 +114,21 @@ impl RegionGroups {
     fn pair_moments(
         &self,
         h: usize,
-        y: &[Vec3],
-        rest: &[Vec3],
-        anchor: &[Vec3],
-        c0: &[Vec3],
-    ) -> ([[f64; PAIR]; 3], [[[f64; PAIR]; 3]; 3]) {
+        y: &[Vec3F<F>],
+        rest: &[Vec3F<F>],
+        anchor: &[Vec3F<F>],
+        c0: &[Vec3F<F>],
+    ) -> ([[F; PAIR]; 3], [[[F; PAIR]; 3]; 3]) {
         let range = self.offsets[h] as usize..self.offsets[h + 1] as usize;
-        let mut sum = [[0.0; PAIR]; 3];
-        let mut m = [[[0.0; PAIR]; 3]; 3];
+        let mut sum = [[F::default(); PAIR]; 3];
+        let mut m = [[[F::default(); PAIR]; 3]; 3];
         for (slot, w) in self.members[range.clone()].iter().zip(&self.weights[range]) {
             let yi = slot.map(|i| y[i as usize]);
             let xi = slot.map(|i| rest[i as usize]);
-            let p: [[f64; PAIR]; 3] = std::array::from_fn(|a| std::array::from_fn(|l| yi[l][a] - anchor[l][a]));
-            let q: [[f64; PAIR]; 3] = std::array::from_fn(|b| std::array::from_fn(|l| xi[l][b] - c0[l][b]));
+            let p: [[F; PAIR]; 3] = std::array::from_fn(|a| std::array::from_fn(|l| yi[l][a] - anchor[l][a]));
+            let q: [[F; PAIR]; 3] = std::array::from_fn(|b| std::array::from_fn(|l| xi[l][b] - c0[l][b]));
             for a in 0..3 {
-                let wp: [f64; PAIR] = std::array::from_fn(|l| w[l] * p[a][l]);
+                let wp: [F; PAIR] = std::array::from_fn(|l| w[l] * p[a][l]);
                 for l in 0..PAIR {
                     sum[a][l] += wp[l];
                     for b in 0..3 {

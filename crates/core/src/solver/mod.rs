@@ -5,22 +5,26 @@
 use crate::contraction::contraction_tensor;
 use crate::contraction::fiber_scaling;
 use crate::error::{input, CoreError};
-use crate::lanes::{lane, F64x4, Real, LANES};
-use crate::linalg::{add, is_finite3, norm, scale, sub, tet_volume, Mat3, Vec3};
 #[cfg(test)]
-use crate::linalg::{mat_mul, mat_vec};
+use crate::lanes::LANES;
+use crate::linalg::{add, is_finite3, norm, scale, sub, tet_volume, Vec3};
+#[cfg(test)]
+use crate::linalg::{mat_mul, mat_vec, Mat3};
 use crate::momentum::RigidFrame;
 use crate::parallel::Pool;
+use crate::precision::{Isa, Precision};
 use crate::regions::Regions;
 #[cfg(test)]
 use crate::rotation::nearest_rotation_warm;
-use crate::rotation::nearest_rotations_lanes;
 use crate::supports::{SupportReport, SupportSpec, Supports};
 use crate::volume::{correction_step, tissue_volume, Boundary};
 use crate::weights::{region_weights, WeightModel};
 
 mod groups;
-use groups::RegionGroups;
+mod kernel;
+use kernel::Kernel;
+#[cfg(test)]
+use kernel::RegionFit;
 
 /// Default velocity damping ζ: 1 removes the carried-over velocity each frame, so the shape
 /// follows the contraction curve without ringing (see docs/decisions.md).
@@ -94,48 +98,21 @@ struct Setup {
     weights: Vec<f64>,
     /// 1 / Σ_i w_i^r per region.
     inv_weight_sum: Vec<f64>,
-    /// w_i^r / Σ_r w_i^r per (vertex i, region r ∈ N_i), CSR order of N_i.
-    blend: Vec<f64>,
-    /// c0_r = Σ w x0 / Σ w.
-    rest_centre: Vec<Vec3>,
-    /// The regions and weights again, lane-major for the moment gather.
-    groups: RegionGroups,
     boundary: Boundary,
     rest_volume: f64,
 }
 
-/// The result of one region's shape matching as an affine map of the rest positions:
-/// g_i^r = R T (x0_i − c0_r) + c_r = L x0_i + o (eq. 6), flat so that the blend accumulates it
-/// with packed arithmetic.
-#[derive(Clone, Copy)]
-struct RegionFit {
-    /// L row-major (entries 0..9), then o (9..12).
-    map: [f64; 12],
-    /// Top eigenvalue of the normalised Horn matrix, the warm start of the next fit.
-    eigenvalue: f64,
+/// The iterations' data in the solver's precision.
+enum Kernels {
+    F32(Kernel<f32>),
+    F64(Kernel<f64>),
 }
 
-impl RegionFit {
-    fn new(linear: &Mat3, offset: Vec3, eigenvalue: f64) -> Self {
-        let mut map = [0.0; 12];
-        for a in 0..3 {
-            map[3 * a..3 * a + 3].copy_from_slice(&linear[a]);
-        }
-        map[9..].copy_from_slice(&offset);
-        RegionFit { map, eigenvalue }
-    }
-
-    #[cfg(test)]
-    fn linear(&self) -> Mat3 {
-        std::array::from_fn(|a| std::array::from_fn(|b| self.map[3 * a + b]))
-    }
-}
-
-impl Default for RegionFit {
-    fn default() -> Self {
-        RegionFit {
-            map: [0.0; 12],
-            eigenvalue: f64::NAN,
+impl Kernels {
+    fn new(precision: Precision, setup: &Setup) -> Self {
+        match precision {
+            Precision::F32 => Kernels::F32(Kernel::new(setup)),
+            Precision::F64 => Kernels::F64(Kernel::new(setup)),
         }
     }
 }
@@ -149,16 +126,19 @@ pub struct Solver {
     fixed: Vec<FixedAxes>,
     /// (k, t) of T_r = k d dᵀ + t I for the current frame.
     scalings: Vec<[f64; 2]>,
-    fits: Vec<RegionFit>,
-    goal: Vec<Vec3>,
+    kernel: Kernels,
+    isa: Isa,
+    /// g^M, then the corrected goal; `goal` is scratch of the steps after the iterations.
     shape: Vec<Vec3>,
+    goal: Vec<Vec3>,
     supports: Option<Supports>,
     pool: Pool,
 }
 
 impl Solver {
     /// `rest` (mm), positively oriented `tets`, one fibre per vertex, `masses` (g).
-    /// `threads == 0` uses every core.
+    /// `threads == 0` uses every core. The iterations run in f64 on the widest instruction
+    /// set of this CPU (see `set_precision`, `set_isa`).
     pub fn new(
         rest: &[Vec3],
         tets: &[[u32; 4]],
@@ -172,9 +152,7 @@ impl Solver {
         let fibers: Vec<Vec3> = fibers.iter().map(|&d| scale(d, 1.0 / norm(d))).collect();
         let regions = Regions::from_tets(n, tets)?;
         let weights = region_weights(&regions, rest, &fibers, masses, model);
-        let (inv_weight_sum, rest_centre) = rest_centres(&regions, &weights, rest);
-        let blend = blend_weights(&regions, &weights);
-        let groups = RegionGroups::new(&regions, &weights);
+        let (inv_weight_sum, _) = rest_centres(&regions, &weights, rest);
         let boundary = Boundary::from_tets(n, tets);
         let rest_volume = tissue_volume(rest, tets);
         let pool = Pool::new(threads).map_err(CoreError::Input)?;
@@ -185,13 +163,12 @@ impl Solver {
             regions,
             weights,
             inv_weight_sum,
-            blend,
-            rest_centre,
-            groups,
             boundary,
             rest_volume,
         };
         Ok(Solver {
+            kernel: Kernels::new(Precision::F64, &setup),
+            isa: Isa::best(),
             setup,
             tets: tets.to_vec(),
             positions: rest.to_vec(),
@@ -199,9 +176,8 @@ impl Solver {
             forces: vec![[0.0; 3]; n],
             fixed: vec![0; n],
             scalings: vec![[0.0, 1.0]; n],
-            fits: vec![RegionFit::default(); n],
-            goal: vec![[0.0; 3]; n],
             shape: vec![[0.0; 3]; n],
+            goal: vec![[0.0; 3]; n],
             supports: None,
             pool,
         })
@@ -235,30 +211,57 @@ impl Solver {
         self.pool.threads()
     }
 
+    pub fn precision(&self) -> Precision {
+        match self.kernel {
+            Kernels::F32(_) => Precision::F32,
+            Kernels::F64(_) => Precision::F64,
+        }
+    }
+
+    /// Switches the iterations to `precision` (rebuilding their data from the rest shape); the
+    /// state is kept.
+    pub fn set_precision(&mut self, precision: Precision) {
+        if precision != self.precision() {
+            self.kernel = Kernels::new(precision, &self.setup);
+        }
+    }
+
+    /// The instruction-set level the iterations run on.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Runs the iterations on `isa`; an error if this CPU lacks it. Every level gives the
+    /// same result bit for bit (no fused multiply-adds), only at a different speed.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<(), CoreError> {
+        if !isa.available() {
+            return input(format!("isa {:?} is not supported by this CPU", isa.name()));
+        }
+        self.isa = isa;
+        Ok(())
+    }
+
     /// Heap bytes held by the solver (its setup, state and scratch).
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         let s = &self.setup;
         let n = self.n_vertices();
-        // rest, fibers, rest centres; positions, velocities, forces, goal, shape.
-        let vectors = 8 * size_of::<Vec3>();
+        // rest, fibers; positions, velocities, forces, goal, shape.
+        let vectors = 7 * size_of::<Vec3>();
         let per_vertex = vectors
             + size_of::<f64>() * 2 // masses, inverse weight sums
             + size_of::<FixedAxes>()
-            + size_of::<[f64; 2]>() // tensor scalings
-            + size_of::<RegionFit>();
-        // members, weights, blend weights.
-        let pairs = s.regions.members.len() * (size_of::<u32>() + 2 * size_of::<f64>());
+            + size_of::<[f64; 2]>(); // tensor scalings
+                                     // members, weights.
+        let pairs = s.regions.members.len() * (size_of::<u32>() + size_of::<f64>());
+        let kernel = match &self.kernel {
+            Kernels::F32(k) => k.memory_bytes(),
+            Kernels::F64(k) => k.memory_bytes(),
+        };
         let offsets = (s.regions.offsets.len() + n + 1) * size_of::<usize>(); // regions, boundary
         let boundary = s.boundary.faces.len() * (size_of::<[u32; 3]>() + 3 * size_of::<(u32, u8)>());
         let supports = self.supports.as_ref().map_or(0, Supports::memory_bytes);
-        n * per_vertex
-            + pairs
-            + offsets
-            + boundary
-            + s.groups.memory_bytes()
-            + self.tets.len() * size_of::<[u32; 4]>()
-            + supports
+        n * per_vertex + pairs + offsets + boundary + kernel + self.tets.len() * size_of::<[u32; 4]>() + supports
     }
 
     pub fn set_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), CoreError> {
@@ -316,11 +319,11 @@ impl Solver {
             ));
         }
         self.update_scalings(contraction, params.max_contraction);
-        self.shape.copy_from_slice(&self.positions);
-        for _ in 0..params.stiffness_iterations {
-            self.match_regions();
-            self.blend_goals();
-            std::mem::swap(&mut self.shape, &mut self.goal);
+        let (setup, scalings, positions) = (&self.setup, &self.scalings, &self.positions);
+        let (iterations, run) = (params.stiffness_iterations, (&self.pool, self.isa));
+        match &mut self.kernel {
+            Kernels::F32(k) => k.iterate(setup, scalings, positions, iterations, run, &mut self.shape),
+            Kernels::F64(k) => k.iterate(setup, scalings, positions, iterations, run, &mut self.shape),
         }
         // `shape` now holds g^M; its change is made momentum-free, the supports hold it, then
         // the rest of the boundary corrects the volume.
@@ -344,61 +347,6 @@ impl Solver {
             let transverse = 1.0 / s.sqrt();
             *kt = [s - transverse, transverse];
         }
-    }
-
-    /// Eq. 3–6 for every region, from the current `shape`, four regions (one group) at a time.
-    fn match_regions(&mut self) {
-        let (s, shape, scalings) = (&self.setup, &self.shape, &self.scalings);
-        // CHUNK is a multiple of LANES, so every chunk starts at a group boundary.
-        self.pool.for_chunks(&mut self.fits, |first, out| {
-            for (k, group) in out.chunks_mut(LANES).enumerate() {
-                let g = first / LANES + k;
-                let rs: [usize; LANES] = std::array::from_fn(|l| s.groups.region(g, l));
-                let anchor = rs.map(|r| shape[r]);
-                let c0 = rs.map(|r| s.rest_centre[r]);
-                let sums = s.groups.moments(g, shape, &s.rest, &anchor, &c0);
-                let t = tensor_lanes(rs.map(|r| s.fibers[r]), rs.map(|r| scalings[r]));
-                let moment = lanes_mat_mul(&sums.m, &t);
-                let guesses = std::array::from_fn(|l| group.get(l).map_or(f64::NAN, |f| f.eigenvalue));
-                let (rotations, eigenvalues) = nearest_rotations_lanes(&moment, guesses);
-                // g_i^r = L x0_i + o with L = R T, o = c − L c0 (eq. 6), in `region_fit`'s order.
-                let linear = lanes_mat_mul(&rotations, &t);
-                let centre: [F64x4; 3] = std::array::from_fn(|a| {
-                    F64x4(std::array::from_fn(|l| anchor[l][a])) + sums.sum[a] * F64x4(rs.map(|r| s.inv_weight_sum[r]))
-                });
-                let c0: [F64x4; 3] = std::array::from_fn(|b| F64x4(c0.map(|c| c[b])));
-                let offset: [F64x4; 3] = std::array::from_fn(|a| {
-                    centre[a] - (linear[a][0] * c0[0] + linear[a][1] * c0[1] + linear[a][2] * c0[2])
-                });
-                for (l, fit) in group.iter_mut().enumerate() {
-                    *fit = RegionFit::new(&lane(&linear, l), offset.map(|x| x.0[l]), eigenvalues[l]);
-                }
-            }
-        });
-    }
-
-    /// Eq. 7: every vertex gathers the goals of the regions containing it. Σ_r b_r (L_r x0 + o_r)
-    /// is taken as (Σ_r b_r L_r) x0 + Σ_r b_r o_r: twelve packed multiply-adds per region
-    /// instead of a matrix-vector product each.
-    fn blend_goals(&mut self) {
-        let (s, fits) = (&self.setup, &self.fits);
-        self.pool.for_chunks(&mut self.goal, |first, out| {
-            for (k, g) in out.iter_mut().enumerate() {
-                let i = first + k;
-                let range = s.regions.range(i);
-                let mut acc = [0.0; 12];
-                for (&r, &b) in s.regions.members[range.clone()].iter().zip(&s.blend[range]) {
-                    let map = &fits[r as usize].map;
-                    for (x, m) in acc.iter_mut().zip(map) {
-                        *x += b * m;
-                    }
-                }
-                let x0 = s.rest[i];
-                *g = std::array::from_fn(|a| {
-                    acc[3 * a] * x0[0] + acc[3 * a + 1] * x0[1] + acc[3 * a + 2] * x0[2] + acc[9 + a]
-                });
-            }
-        });
     }
 
     /// g ← x + Π(g − x): the goal's change without its linear and angular momentum.
@@ -471,17 +419,23 @@ impl Solver {
 /// Shape matching of region r (eq. 3–6): centre c_r, moment A = Σ w (y_i − c)(T q_i)ᵀ, R(A);
 /// one region at a time, the reference the lane path is tested against.
 #[cfg(test)]
-fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize, eigenvalue_guess: f64) -> RegionFit {
+fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize, eigenvalue_guess: f64) -> RegionFit<f64> {
     let (moment, centre) = region_moment(s, y, tensor, r);
     let (rotation, eigenvalue) = nearest_rotation_warm(&moment, eigenvalue_guess);
     region_fit(s, tensor, r, &rotation, centre, eigenvalue)
+}
+
+/// c0_r = Σ w x0 / Σ w, as the kernel computes it.
+#[cfg(test)]
+fn rest_centre(s: &Setup, r: usize) -> Vec3 {
+    rest_centres(&s.regions, &s.weights, &s.rest).1[r]
 }
 
 /// The moment matrix A_r = Σ w (y_i − c)(T q_i)ᵀ of eq. 5 and the current centre c_r (eq. 4).
 #[cfg(test)]
 fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3) {
     let anchor = y[r];
-    let c0 = s.rest_centre[r];
+    let c0 = rest_centre(s, r);
     let mut sum = [0.0; 3];
     let mut m = [[0.0; 3]; 3];
     for slot in s.regions.range(r) {
@@ -504,34 +458,9 @@ fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3)
 
 /// g_i^r = R T (x0_i − c0_r) + c_r as an affine map of x0_i (eq. 6).
 #[cfg(test)]
-fn region_fit(s: &Setup, tensor: &Mat3, r: usize, rotation: &Mat3, centre: Vec3, eigenvalue: f64) -> RegionFit {
+fn region_fit(s: &Setup, tensor: &Mat3, r: usize, rotation: &Mat3, centre: Vec3, eigenvalue: f64) -> RegionFit<f64> {
     let linear = mat_mul(rotation, tensor);
-    RegionFit::new(&linear, sub(centre, mat_vec(&linear, s.rest_centre[r])), eigenvalue)
-}
-
-/// `contraction_tensor` of four regions in lanes from their (k, t), with the same operations
-/// in the same order.
-#[inline(always)]
-fn tensor_lanes(fibers: [Vec3; LANES], scalings: [[f64; 2]; LANES]) -> [[F64x4; 3]; 3] {
-    let k = F64x4(scalings.map(|kt| kt[0]));
-    let transverse = F64x4(scalings.map(|kt| kt[1]));
-    let d: [F64x4; 3] = std::array::from_fn(|i| F64x4(fibers.map(|f| f[i])));
-    std::array::from_fn(|i| {
-        std::array::from_fn(|j| k * d[i] * d[j] + if i == j { transverse } else { F64x4::splat(0.0) })
-    })
-}
-
-/// C = A B for matrices in lanes, each entry summed in `mat_mul`'s order.
-#[inline(always)]
-fn lanes_mat_mul<T: Real>(a: &[[T; 3]; 3], b: &[[T; 3]; 3]) -> [[T; 3]; 3] {
-    // Loops rather than nested `from_fn`, which the compiler left as out-of-line calls here.
-    let mut c = [[T::splat(0.0); 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            c[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
-        }
-    }
-    c
+    RegionFit::new(&linear, sub(centre, mat_vec(&linear, rest_centre(s, r))), eigenvalue)
 }
 
 fn rest_centres(regions: &Regions, weights: &[f64], rest: &[Vec3]) -> (Vec<f64>, Vec<Vec3>) {

@@ -117,26 +117,79 @@ fn contraction_keeps_volume_when_corrected() {
     assert!((s.tissue_volume() / s.rest_volume() - 1.0).abs() < 1e-10);
 }
 
+/// Five frames of a delayed contraction with little damping (the state carries over) from a
+/// solver in `precision` on `isa` with `threads`.
+fn five_frames(precision: Precision, isa: Isa, threads: usize) -> Vec<Vec3> {
+    let mut s = solver(WeightModel::Anisotropic, threads);
+    s.set_precision(precision);
+    s.set_isa(isa).unwrap();
+    let c: Vec<f64> = (0..s.n_vertices()).map(|i| (i % 7) as f64 / 7.0).collect();
+    for _ in 0..5 {
+        s.step(
+            &c,
+            &StepParams {
+                max_contraction: 0.3,
+                damping: 0.2,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+    }
+    s.positions().to_vec()
+}
+
 #[test]
 fn bit_identical_for_any_thread_count() {
-    let mut runs = Vec::new();
-    for threads in [1, 2, 3] {
-        let mut s = solver(WeightModel::Anisotropic, threads);
-        let c: Vec<f64> = (0..s.n_vertices()).map(|i| (i % 7) as f64 / 7.0).collect();
-        for _ in 0..5 {
-            s.step(
-                &c,
-                &StepParams {
-                    max_contraction: 0.3,
-                    damping: 0.2,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
-        }
-        runs.push(s.positions().to_vec());
+    for precision in [Precision::F32, Precision::F64] {
+        let runs: Vec<_> = [1, 2, 3]
+            .map(|threads| five_frames(precision, Isa::best(), threads))
+            .into();
+        assert!(runs.windows(2).all(|w| w[0] == w[1]), "{precision:?}");
     }
-    assert!(runs.windows(2).all(|w| w[0] == w[1]));
+}
+
+#[test]
+fn every_instruction_set_gives_the_same_result_bit_for_bit() {
+    // No level fuses multiply-adds, so each evaluates the same IEEE operations in the same
+    // order: the results must agree exactly, not within a tolerance.
+    for precision in [Precision::F32, Precision::F64] {
+        let reference = five_frames(precision, Isa::Baseline, 1);
+        for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+            assert_eq!(five_frames(precision, isa, 2), reference, "{precision:?} {isa:?}");
+        }
+    }
+}
+
+#[test]
+fn f32_follows_f64_over_a_beat() {
+    // 100 frames of a travelling contraction wave, one beat at dt = 0.01 s.
+    let run = |precision| {
+        let mut s = solver(WeightModel::Anisotropic, 1);
+        s.set_precision(precision);
+        assert_eq!(s.precision(), precision);
+        let mut volumes = Vec::new();
+        for frame in 0..100 {
+            let phase = std::f64::consts::TAU * frame as f64 / 100.0;
+            let c: Vec<f64> = s
+                .setup
+                .rest
+                .iter()
+                .map(|x| 0.5 - 0.5 * (phase + 0.3 * x[0]).cos())
+                .collect();
+            s.step(&c, &StepParams::default()).unwrap();
+            volumes.push(s.tissue_volume());
+        }
+        (s.positions().to_vec(), volumes)
+    };
+    let (x32, v32) = run(Precision::F32);
+    let (x64, v64) = run(Precision::F64);
+    // The target for f32 against the f64 reference: 0.01 mm on a beating heart.
+    assert!(max_diff(&x32, &x64) < 0.01, "{} mm", max_diff(&x32, &x64));
+    // The volume correction runs in f64 in both precisions and holds V0 to round-off, so
+    // only the blended goals' f32 round-off (relative ~1e-7) may show in the volume.
+    for (a, b) in v32.iter().zip(&v64) {
+        assert!((a - b).abs() <= 1e-6 * b, "{a} vs {b}");
+    }
 }
 
 #[test]
@@ -267,24 +320,35 @@ fn lane_groups_match_the_one_region_reference_bit_for_bit() {
             [cos * x[0] - sin * x[1], sin * x[0] + cos * x[1], 1.1 * x[2]]
         })
         .collect();
-    s.shape.copy_from_slice(&twisted);
     let c: Vec<f64> = (0..n).map(|i| (i % 5) as f64 / 4.0).collect();
     s.update_scalings(&c, 0.4);
-    s.match_regions();
-    for r in 0..n {
-        let t = contraction_tensor(s.setup.fibers[r], fiber_scaling(c[r], 0.4));
-        let reference = match_region(&s.setup, &twisted, &t, r, f64::NAN);
-        assert_eq!(s.fits[r].map, reference.map, "region {r}");
+    let Kernels::F64(k) = &mut s.kernel else {
+        panic!("a new solver runs in f64")
+    };
+    for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+        // Cold starts, as the reference's.
+        k.fits.fill(RegionFit::default());
+        k.shape.copy_from_slice(&twisted);
+        k.match_regions_at(&s.setup, &s.scalings, isa);
+        for r in 0..n {
+            let t = contraction_tensor(s.setup.fibers[r], fiber_scaling(c[r], 0.4));
+            let reference = match_region(&s.setup, &twisted, &t, r, f64::NAN);
+            assert_eq!(k.fits[r].map, reference.map, "region {r}, {isa:?}");
+        }
     }
 }
 
 #[test]
 fn memory_stays_under_a_kilobyte_per_vertex() {
-    let s = solver(WeightModel::Anisotropic, 1);
+    let mut s = solver(WeightModel::Anisotropic, 1);
     // The budget of the kernel layout (docs/performance.md); a block mesh has ~14 members per
     // region, like the heart meshes.
+    let f64_bytes = s.memory_bytes();
+    assert!(f64_bytes < 1024 * s.n_vertices(), "{} B", f64_bytes / s.n_vertices());
+    s.set_precision(Precision::F32);
+    // f32 halves the kernel's per-pair storage (blend and gather weights, fits, its shapes).
     assert!(
-        s.memory_bytes() < 1024 * s.n_vertices(),
+        s.memory_bytes() < f64_bytes * 85 / 100,
         "{} B",
         s.memory_bytes() / s.n_vertices()
     );

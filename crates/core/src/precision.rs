@@ -1,0 +1,227 @@
+//! The float type of the shape-matching iterations (`Precision`) and the instruction-set level
+//! they are compiled for (`Isa`).
+//!
+//! The per-pair work of eq. 4–7 (moment gather, blend) stores and computes in the chosen
+//! precision. Everything else stays f64 in both: the state (positions, velocities), the
+//! per-region rotation (its Newton and adjugate thresholds are set for f64 round-off, and it
+//! costs per region, not per pair), and the sums over the whole mesh (rigid frame, volume),
+//! where f32 would lose digits.
+//!
+//! No level fuses multiply-adds (Rust never contracts `a * b + c`), so every level evaluates
+//! the same IEEE operations in the same order and gives bit-identical results; the wider
+//! levels only pack more of them per instruction.
+
+use crate::error::{input, CoreError};
+use std::ops::{Add, AddAssign, Mul, Sub};
+
+/// Storage and arithmetic of the shape-matching iterations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Precision {
+    F32,
+    F64,
+}
+
+impl Precision {
+    pub fn parse(name: &str) -> Result<Self, CoreError> {
+        match name {
+            "f32" => Ok(Precision::F32),
+            "f64" => Ok(Precision::F64),
+            other => input(format!("precision must be \"f32\" or \"f64\", got {other:?}")),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+}
+
+/// `f32` or `f64`: what the generic kernel needs of its float type.
+pub trait Float:
+    Copy
+    + Default
+    + Send
+    + Sync
+    + PartialEq
+    + std::fmt::Debug
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + AddAssign
+    + 'static
+{
+    const PRECISION: Precision;
+    /// The nearest value of this type.
+    fn of(x: f64) -> Self;
+    fn to_f64(self) -> f64;
+}
+
+impl Float for f64 {
+    const PRECISION: Precision = Precision::F64;
+    #[inline(always)]
+    fn of(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+impl Float for f32 {
+    const PRECISION: Precision = Precision::F32;
+    #[inline(always)]
+    fn of(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+}
+
+/// A vector of the kernel's float type.
+pub type Vec3F<F> = [F; 3];
+
+#[inline(always)]
+pub fn vec3_of<F: Float>(v: [f64; 3]) -> Vec3F<F> {
+    v.map(F::of)
+}
+
+#[inline(always)]
+pub fn vec3_to_f64<F: Float>(v: Vec3F<F>) -> [f64; 3] {
+    v.map(F::to_f64)
+}
+
+/// The instruction-set level the kernel runs on: the target's baseline (SSE2 on x86-64, NEON
+/// on aarch64, simd128 or scalar in wasm) or, on x86-64 where the CPU has them, AVX2 + FMA or
+/// AVX-512. Chosen at run time, so one build runs on any CPU of its architecture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    Baseline,
+    Avx2,
+    Avx512,
+}
+
+impl Isa {
+    /// Every level, narrowest first.
+    pub const ALL: [Isa; 3] = [Isa::Baseline, Isa::Avx2, Isa::Avx512];
+
+    /// The widest level this CPU runs.
+    pub fn best() -> Self {
+        Isa::ALL
+            .into_iter()
+            .rev()
+            .find(|isa| isa.available())
+            .unwrap_or(Isa::Baseline)
+    }
+
+    pub fn available(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                Isa::Avx2.available() && is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// "sse2", "avx2", "avx512"; the baseline is named after the target ("neon", "simd128",
+    /// "scalar").
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => BASELINE_NAME,
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// A level by name ("baseline" is the target's baseline under any name); an error names a
+    /// level this CPU lacks.
+    pub fn parse(name: &str) -> Result<Self, CoreError> {
+        let isa = match name {
+            "baseline" => Isa::Baseline,
+            n if n == BASELINE_NAME => Isa::Baseline,
+            "avx2" => Isa::Avx2,
+            "avx512" => Isa::Avx512,
+            other => {
+                return input(format!(
+                    "isa must be one of \"baseline\", \"{BASELINE_NAME}\", \"avx2\", \"avx512\", got {other:?}"
+                ))
+            }
+        };
+        if !isa.available() {
+            return input(format!("isa {name:?} is not supported by this CPU"));
+        }
+        Ok(isa)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+const BASELINE_NAME: &str = "sse2";
+#[cfg(target_arch = "aarch64")]
+const BASELINE_NAME: &str = "neon";
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+const BASELINE_NAME: &str = "simd128";
+#[cfg(not(any(
+    target_arch = "x86_64",
+    target_arch = "aarch64",
+    all(target_arch = "wasm32", target_feature = "simd128")
+)))]
+const BASELINE_NAME: &str = "scalar";
+
+/// Defines `$name::<F>(isa, args…)`, which runs the `#[inline(always)]` function `$body` compiled
+/// for the level `isa` (the same generic code, built once per level).
+macro_rules! dispatch {
+    ($(#[$doc:meta])* fn $name:ident => $body:ident ($($arg:ident: $ty:ty),* $(,)?)) => {
+        $(#[$doc])*
+        #[inline]
+        fn $name<F: Float>(isa: Isa, $($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                fn avx2<F: Float>($($arg: $ty),*) {
+                    $body::<F>($($arg),*)
+                }
+                #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+                fn avx512<F: Float>($($arg: $ty),*) {
+                    $body::<F>($($arg),*)
+                }
+                match isa {
+                    // SAFETY: a solver holds a level only after `Isa::available` confirmed it.
+                    Isa::Avx2 => return unsafe { avx2::<F>($($arg),*) },
+                    Isa::Avx512 => return unsafe { avx512::<F>($($arg),*) },
+                    Isa::Baseline => {}
+                }
+            }
+            let _ = isa;
+            $body::<F>($($arg),*)
+        }
+    };
+}
+pub(crate) use dispatch;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_bad_names_are_errors() {
+        for p in [Precision::F32, Precision::F64] {
+            assert_eq!(Precision::parse(p.name()).unwrap(), p);
+        }
+        assert!(Precision::parse("f16").unwrap_err().to_string().contains("f16"));
+        for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+            assert_eq!(Isa::parse(isa.name()).unwrap(), isa);
+        }
+        assert_eq!(Isa::parse("baseline").unwrap(), Isa::Baseline);
+        assert!(Isa::parse("mmx").unwrap_err().to_string().contains("mmx"));
+        assert!(Isa::best().available());
+    }
+}

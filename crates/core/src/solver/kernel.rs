@@ -1,0 +1,269 @@
+//! The M shape-matching iterations of a frame (eq. 3–7), generic over the float type `F` of
+//! their storage and per-pair arithmetic (docs/decisions.md, "f32 path"), and compiled once
+//! per instruction-set level (`Isa`). The rotation and the fit of each region run in f64
+//! lanes in both precisions; f64 instantiates exactly the previous f64 code.
+
+use super::groups::RegionGroups;
+use super::{blend_weights, rest_centres, Setup};
+use crate::lanes::{lane, F64x4, Real, LANES};
+use crate::linalg::{Mat3, Vec3};
+use crate::parallel::Pool;
+use crate::precision::{dispatch, vec3_of, vec3_to_f64, Float, Isa, Vec3F};
+use crate::regions::Regions;
+use crate::rotation::nearest_rotations_lanes;
+
+/// The result of one region's shape matching as an affine map of the rest positions:
+/// g_i^r = R T (x0_i − c0_r) + c_r = L x0_i + o (eq. 6), flat so that the blend accumulates it
+/// with packed arithmetic.
+#[derive(Clone, Copy)]
+pub(super) struct RegionFit<F> {
+    /// L row-major (entries 0..9), then o (9..12).
+    pub(super) map: [F; 12],
+    /// Top eigenvalue of the normalised Horn matrix, the warm start of the next fit.
+    pub(super) eigenvalue: f64,
+}
+
+impl<F: Float> RegionFit<F> {
+    #[inline(always)]
+    pub(super) fn new(linear: &Mat3, offset: Vec3, eigenvalue: f64) -> Self {
+        let mut map = [F::default(); 12];
+        for a in 0..3 {
+            for b in 0..3 {
+                map[3 * a + b] = F::of(linear[a][b]);
+            }
+            map[9 + a] = F::of(offset[a]);
+        }
+        RegionFit { map, eigenvalue }
+    }
+
+    #[cfg(test)]
+    pub(super) fn linear(&self) -> Mat3 {
+        std::array::from_fn(|a| std::array::from_fn(|b| self.map[3 * a + b].to_f64()))
+    }
+}
+
+impl<F: Float> Default for RegionFit<F> {
+    fn default() -> Self {
+        RegionFit {
+            map: [F::default(); 12],
+            eigenvalue: f64::NAN,
+        }
+    }
+}
+
+/// What the iterations read and write, in `F`.
+pub(super) struct Kernel<F> {
+    /// x0 and c0_r = Σ w x0 / Σ w.
+    pub(super) rest: Vec<Vec3F<F>>,
+    pub(super) rest_centre: Vec<Vec3F<F>>,
+    /// w_i^r / Σ_r w_i^r per (vertex i, region r ∈ N_i), CSR order of N_i.
+    pub(super) blend: Vec<F>,
+    /// The regions and weights again, lane-major for the moment gather.
+    pub(super) groups: RegionGroups<F>,
+    pub(super) fits: Vec<RegionFit<F>>,
+    /// The shape y the next matching reads, and the blended goals it produces.
+    pub(super) shape: Vec<Vec3F<F>>,
+    pub(super) goal: Vec<Vec3F<F>>,
+}
+
+/// Read-only inputs of one matching pass.
+#[derive(Clone, Copy)]
+struct Inputs<'a> {
+    setup: &'a Setup,
+    /// (k, t) of T_r = k d dᵀ + t I per region.
+    scalings: &'a [[f64; 2]],
+}
+
+impl<F: Float> Kernel<F> {
+    pub(super) fn new(setup: &Setup) -> Self {
+        let n = setup.rest.len();
+        let (_, rest_centre) = rest_centres(&setup.regions, &setup.weights, &setup.rest);
+        Kernel {
+            rest: setup.rest.iter().map(|&x| vec3_of(x)).collect(),
+            rest_centre: rest_centre.into_iter().map(vec3_of).collect(),
+            blend: blend_weights(&setup.regions, &setup.weights)
+                .into_iter()
+                .map(F::of)
+                .collect(),
+            groups: RegionGroups::new(&setup.regions, &setup.weights),
+            fits: vec![RegionFit::default(); n],
+            shape: vec![[F::default(); 3]; n],
+            goal: vec![[F::default(); 3]; n],
+        }
+    }
+
+    pub(super) fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let n = self.rest.len();
+        n * (4 * size_of::<Vec3F<F>>() + size_of::<RegionFit<F>>())
+            + self.blend.len() * size_of::<F>()
+            + self.groups.memory_bytes()
+    }
+
+    /// `iterations` matchings and blends from `positions`; the goal g^M is written to `out`.
+    pub(super) fn iterate(
+        &mut self,
+        setup: &Setup,
+        scalings: &[[f64; 2]],
+        positions: &[Vec3],
+        iterations: usize,
+        (pool, isa): (&Pool, Isa),
+        out: &mut [Vec3],
+    ) {
+        for (y, &x) in self.shape.iter_mut().zip(positions) {
+            *y = vec3_of(x);
+        }
+        let inputs = Inputs { setup, scalings };
+        for _ in 0..iterations {
+            self.match_regions(inputs, pool, isa);
+            self.blend_goals(&setup.regions, pool, isa);
+            std::mem::swap(&mut self.shape, &mut self.goal);
+        }
+        for (g, &y) in out.iter_mut().zip(&self.shape) {
+            *g = vec3_to_f64(y);
+        }
+    }
+
+    /// One matching pass from `shape` on one thread, for the tests.
+    #[cfg(test)]
+    pub(super) fn match_regions_at(&mut self, setup: &Setup, scalings: &[[f64; 2]], isa: Isa) {
+        self.match_regions(Inputs { setup, scalings }, &Pool::new(1).expect("one thread"), isa);
+    }
+
+    /// Eq. 3–6 for every region, from the current `shape`, four regions (one group) at a time.
+    fn match_regions(&mut self, inputs: Inputs<'_>, pool: &Pool, isa: Isa) {
+        let this = KernelView {
+            rest: &self.rest,
+            rest_centre: &self.rest_centre,
+            groups: &self.groups,
+            shape: &self.shape,
+        };
+        // CHUNK is a multiple of LANES, so every chunk starts at a group boundary.
+        pool.for_chunks(&mut self.fits, |first, out| {
+            match_chunk::<F>(isa, this, inputs, first, out)
+        });
+    }
+
+    fn blend_goals(&mut self, regions: &Regions, pool: &Pool, isa: Isa) {
+        let view = BlendView {
+            regions,
+            fits: &self.fits,
+            blend: &self.blend,
+            rest: &self.rest,
+        };
+        pool.for_chunks(&mut self.goal, |first, out| blend_chunk::<F>(isa, view, first, out));
+    }
+}
+
+/// The parts of a kernel one matching pass reads.
+struct KernelView<'a, F> {
+    rest: &'a [Vec3F<F>],
+    rest_centre: &'a [Vec3F<F>],
+    groups: &'a RegionGroups<F>,
+    shape: &'a [Vec3F<F>],
+}
+
+impl<F> Clone for KernelView<'_, F> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<F> Copy for KernelView<'_, F> {}
+
+/// The parts of a kernel one blend pass reads.
+struct BlendView<'a, F> {
+    regions: &'a Regions,
+    fits: &'a [RegionFit<F>],
+    blend: &'a [F],
+    rest: &'a [Vec3F<F>],
+}
+
+impl<F> Clone for BlendView<'_, F> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<F> Copy for BlendView<'_, F> {}
+
+dispatch! {
+    /// `match_chunk_body` at the level `isa`.
+    fn match_chunk => match_chunk_body(k: KernelView<'_, F>, inputs: Inputs<'_>, first: usize, out: &mut [RegionFit<F>])
+}
+
+dispatch! {
+    /// `blend_chunk_body` at the level `isa`.
+    fn blend_chunk => blend_chunk_body(k: BlendView<'_, F>, first: usize, out: &mut [Vec3F<F>])
+}
+
+/// The fits of the regions `first..first + out.len()` (whole lane groups).
+#[inline(always)]
+fn match_chunk_body<F: Float>(k: KernelView<'_, F>, inputs: Inputs<'_>, first: usize, out: &mut [RegionFit<F>]) {
+    let s = inputs.setup;
+    for (j, group) in out.chunks_mut(LANES).enumerate() {
+        let g = first / LANES + j;
+        let rs: [usize; LANES] = std::array::from_fn(|l| k.groups.region(g, l));
+        let anchor = rs.map(|r| k.shape[r]);
+        let c0 = rs.map(|r| k.rest_centre[r]);
+        let sums = k.groups.moments(g, k.shape, k.rest, &anchor, &c0);
+        let t = tensor_lanes(rs.map(|r| s.fibers[r]), rs.map(|r| inputs.scalings[r]));
+        let moment = lanes_mat_mul(&sums.m, &t);
+        let guesses = std::array::from_fn(|l| group.get(l).map_or(f64::NAN, |f| f.eigenvalue));
+        let (rotations, eigenvalues) = nearest_rotations_lanes(&moment, guesses);
+        // g_i^r = L x0_i + o with L = R T, o = c − L c0 (eq. 6), in `region_fit`'s order.
+        let linear = lanes_mat_mul(&rotations, &t);
+        let centre: [F64x4; 3] = std::array::from_fn(|a| {
+            F64x4(std::array::from_fn(|l| anchor[l][a].to_f64())) + sums.sum[a] * F64x4(rs.map(|r| s.inv_weight_sum[r]))
+        });
+        let c0: [F64x4; 3] = std::array::from_fn(|b| F64x4(c0.map(|c| c[b].to_f64())));
+        let offset: [F64x4; 3] =
+            std::array::from_fn(|a| centre[a] - (linear[a][0] * c0[0] + linear[a][1] * c0[1] + linear[a][2] * c0[2]));
+        for (l, fit) in group.iter_mut().enumerate() {
+            *fit = RegionFit::new(&lane(&linear, l), offset.map(|x| x.0[l]), eigenvalues[l]);
+        }
+    }
+}
+
+/// Eq. 7 for the vertices `first..first + out.len()`: every vertex gathers the goals of the
+/// regions containing it. Σ_r b_r (L_r x0 + o_r) is taken as (Σ_r b_r L_r) x0 + Σ_r b_r o_r:
+/// twelve packed multiply-adds per region instead of a matrix-vector product each.
+#[inline(always)]
+fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Vec3F<F>]) {
+    for (j, g) in out.iter_mut().enumerate() {
+        let i = first + j;
+        let range = k.regions.range(i);
+        let mut acc = [F::default(); 12];
+        for (&r, &b) in k.regions.members[range.clone()].iter().zip(&k.blend[range]) {
+            let map = &k.fits[r as usize].map;
+            for (x, &m) in acc.iter_mut().zip(map) {
+                *x += b * m;
+            }
+        }
+        let x0 = k.rest[i];
+        *g = std::array::from_fn(|a| acc[3 * a] * x0[0] + acc[3 * a + 1] * x0[1] + acc[3 * a + 2] * x0[2] + acc[9 + a]);
+    }
+}
+
+/// `contraction_tensor` of four regions in lanes from their (k, t), with the same operations
+/// in the same order.
+#[inline(always)]
+pub(super) fn tensor_lanes(fibers: [Vec3; LANES], scalings: [[f64; 2]; LANES]) -> [[F64x4; 3]; 3] {
+    let k = F64x4(scalings.map(|kt| kt[0]));
+    let transverse = F64x4(scalings.map(|kt| kt[1]));
+    let d: [F64x4; 3] = std::array::from_fn(|i| F64x4(fibers.map(|f| f[i])));
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| k * d[i] * d[j] + if i == j { transverse } else { F64x4::splat(0.0) })
+    })
+}
+
+/// C = A B for matrices in lanes, each entry summed in `mat_mul`'s order.
+#[inline(always)]
+fn lanes_mat_mul<T: Real>(a: &[[T; 3]; 3], b: &[[T; 3]; 3]) -> [[T; 3]; 3] {
+    // Loops rather than nested `from_fn`, which the compiler left as out-of-line calls here.
+    let mut c = [[T::splat(0.0); 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            c[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
+        }
+    }
+    c
+}
