@@ -462,7 +462,7 @@ RECORDED = {"max_contraction": "max_contraction", "curve": "curve", "curves": "c
             "cycle": "cycle_s", "dt": "dt_s", "stiffness_iterations": "stiffness_iterations",
             "weights": "weights", "damping": "damping", "gravity": "gravity_mm_s2",
             "volume_preservation": "volume_preservation", "threads": "threads",
-            "supports": "supports"}
+            "precision": "precision", "supports": "supports"}
 
 
 def test_parameters_are_json_and_complete(layered: Model) -> None:
@@ -475,9 +475,10 @@ def test_parameters_are_json_and_complete(layered: Model) -> None:
                      excluded_labels=(1,), activation_delay=tau, cycle=0.9, dt=0.015,
                      stiffness_iterations=4, weights="isotropic", damping=0.25,
                      gravity=(0.0, -1.0, 2.5), volume_preservation=False, threads=2,
-                     vertex_max_contraction=np.full(layered.n_vertices, 0.3))
+                     precision="f32", vertex_max_contraction=np.full(layered.n_vertices, 0.3))
     params = sim.parameters()
-    assert set(params) == set(RECORDED.values())
+    # Besides the parameters, the SIMD level the core ran on (the machine's, not a choice).
+    assert set(params) == set(RECORDED.values()) | {"isa"}
     text = json.dumps(params, allow_nan=False)  # strict JSON: no NaN/inf, no numpy types
     back = json.loads(text)
     assert back == params
@@ -486,6 +487,7 @@ def test_parameters_are_json_and_complete(layered: Model) -> None:
     assert back["stiffness_iterations"] == 4 and back["weights"] == "isotropic"
     assert back["damping"] == 0.25 and back["gravity_mm_s2"] == [0.0, -1.0, 2.5]
     assert back["volume_preservation"] is False
+    assert back["precision"] == "f32" and back["isa"] == sim.isa
     assert back["excluded_labels"] == [1]
     assert back["activation_delay_s"]["max"] == 0.125
     assert len(back["activation_delay_s"]["sha256"]) == 64

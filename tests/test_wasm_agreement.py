@@ -25,10 +25,11 @@ SCRIPT = ROOT / "web" / "scripts" / "run-wasm.mjs"
 WASM_CANDIDATES = (ROOT / "target" / "wasm32-unknown-unknown" / "release" / "cardiokin_wasm.wasm",
                    ROOT / "web" / "public" / "cardiokin.wasm")
 FRAMES = 30
-#: Both cores compute in f64 with the same operations in the same order and no fused
-#: multiply-add, so they agree bit for bit today; the bound leaves room for one ulp of
-#: difference per operation should a platform's sqrt or rounding ever differ: a few
-#: thousand operations per frame × 2.2e-16 × ~100 mm, over 30 frames, is below 1e-8 mm.
+#: Both cores compute in the same precision (f64, or f32 in both) with the same operations
+#: in the same order and no fused multiply-add, so they agree bit for bit today; in f64 the
+#: bound leaves room for one ulp of difference per operation should a platform's sqrt or
+#: rounding ever differ: a few thousand operations per frame × 2.2e-16 × ~100 mm, over 30
+#: frames, is below 1e-8 mm. (In f32 it holds because the two agree exactly.)
 POSITION_TOLERANCE_MM = 1e-8
 
 NODE = shutil.which("node")
@@ -49,10 +50,11 @@ def heart(tmp_path_factory: pytest.TempPathFactory) -> tuple[Model, Any]:
     return model, build_timing(model, s)
 
 
-def run_wasm(folder: Path, frames: int) -> tuple[dict[str, Any], np.ndarray]:
+def run_wasm(folder: Path, frames: int, precision: str) -> tuple[dict[str, Any], np.ndarray]:
     out = folder / "positions.f64"
     result = subprocess.run([str(NODE), str(SCRIPT), "--wasm", str(WASM), "--model",
-                             str(folder), "--frames", str(frames), "--out", str(out)],
+                             str(folder), "--frames", str(frames), "--out", str(out),
+                             "--precision", precision],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     return json.loads(result.stdout), np.fromfile(out, dtype="<f8").reshape(frames, -1, 3)
@@ -63,7 +65,8 @@ def run_wasm(folder: Path, frames: int) -> tuple[dict[str, Any], np.ndarray]:
     (SolverParams(max_contraction=0.3, stiffness_iterations=4, dt=0.02, damping=0.6,
                   weights="isotropic", volume_preservation=False), False),
     (SolverParams(damping=0.5), True),
-], ids=["defaults", "isotropic-damped-no-volume", "pericardium"])
+    (SolverParams(precision="f32"), False),
+], ids=["defaults", "isotropic-damped-no-volume", "pericardium", "f32"])
 def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverParams,
                                      held: bool, tmp_path: Path) -> None:
     model, (timing, kwargs, activation) = heart
@@ -71,11 +74,11 @@ def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverPar
     supports = build_supports(model, parse_scenario({"model": {"builtin": "four-chamber"}}))
     supports = supports if held else None
     write_web_model(tmp_path, model, timing, kwargs, activation, params, supports)
-    wasm, positions = run_wasm(tmp_path, FRAMES)
+    wasm, positions = run_wasm(tmp_path, FRAMES, params.precision)
     sim = Simulation(model, max_contraction=params.max_contraction, dt=params.dt,
                      stiffness_iterations=params.stiffness_iterations, weights=params.weights,
                      damping=params.damping, volume_preservation=params.volume_preservation,
-                     threads=1, supports=supports, **kwargs)
+                     precision=params.precision, threads=1, supports=supports, **kwargs)
     moved = 0.0
     for f in range(FRAMES):
         sim.step()

@@ -18,11 +18,15 @@ from cardiokin import limits
 from cardiokin.checks import choice, flag, float_array, real
 from cardiokin.errors import InputError
 
-__all__ = ["DEFAULT_DAMPING", "WEIGHTS", "SolverParams", "Weights"]
+__all__ = ["DEFAULT_DAMPING", "PRECISIONS", "WEIGHTS", "Precision", "SolverParams", "Weights"]
 
 Weights = Literal["anisotropic", "isotropic"]
 #: The region weight models: the paper's fibre-dependent ones, or all equal.
 WEIGHTS: tuple[Weights, ...] = ("anisotropic", "isotropic")
+Precision = Literal["f32", "f64"]
+#: The float types of the shape-matching iterations: f64 is the reference the oracle checks
+#: (the default for runs and sweeps), f32 the faster one (the viewer's; docs/decisions.md).
+PRECISIONS: tuple[Precision, ...] = ("f32", "f64")
 #: ζ = 1: each frame lands on the goal (plus h² f/m), see docs/decisions.md.
 DEFAULT_DAMPING = 1.0
 
@@ -66,6 +70,8 @@ class SolverParams:
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: Worker threads of the core (0: every core; the result is the same for any count).
     threads: int = 0
+    #: "f64" (the reference numbers) or "f32" (faster, within 0.01 mm of f64 over a beat).
+    precision: Precision = "f64"
 
     def __post_init__(self) -> None:
         for name, value in _checked(self).items():
@@ -85,7 +91,8 @@ def _checked(p: SolverParams) -> dict[str, Any]:
             "damping": real("damping", p.damping, 0.0, 1.0),
             "weights": choice("weights", p.weights, WEIGHTS),
             "volume_preservation": flag("volume_preservation", p.volume_preservation),
-            "gravity": _gravity(p.gravity), "threads": limits.thread_count(p.threads)}
+            "gravity": _gravity(p.gravity), "threads": limits.thread_count(p.threads),
+            "precision": choice("precision", p.precision, PRECISIONS)}
 
 
 def _gravity(gravity: Any) -> tuple[float, float, float]:

@@ -28,6 +28,7 @@ Example::
     max_contraction = 0.5
     stiffness_iterations = 10
     dt = 0.01
+    precision = "f64"             # the reference; "f32" is faster, within 0.01 mm
     beats = 3                     # whole beats, the last reported; omitted: until steady
 
     [boundary]

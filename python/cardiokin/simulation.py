@@ -21,7 +21,7 @@ from cardiokin.checks import flag, float_array, index_array, real, show
 from cardiokin.curves import ContractionCurve
 from cardiokin.errors import InputError, SimulationError
 from cardiokin.model import Model
-from cardiokin.params import SolverParams, Weights
+from cardiokin.params import Precision, SolverParams, Weights
 from cardiokin.signals import uninterrupted
 from cardiokin.supports import Supports
 
@@ -78,6 +78,7 @@ class Simulation:
         gravity: tuple[float, float, float] = SolverParams.gravity,
         volume_preservation: bool = SolverParams.volume_preservation,
         threads: int = SolverParams.threads,
+        precision: Precision = SolverParams.precision,
         supports: Supports | None = None,
     ) -> None:
         """The solver keywords make `self.params` (a SolverParams, checked there); the others
@@ -88,7 +89,7 @@ class Simulation:
         self.params = SolverParams(
             max_contraction=max_contraction, stiffness_iterations=stiffness_iterations, dt=dt,
             damping=damping, weights=weights, volume_preservation=volume_preservation,
-            gravity=gravity, threads=threads)
+            gravity=gravity, threads=threads, precision=precision)
         check_cycle(cycle, self.params.dt)
         limits.check_frame_work(model.n_vertices, self.params.stiffness_iterations)
         self.model = model
@@ -104,7 +105,8 @@ class Simulation:
         self._measures: dict[str, Measure] = {}
         try:
             self._solver = _core.Solver(model.points, model.tets, model.require_fibers(),
-                                        model.masses, self.params.weights, self.params.threads)
+                                        model.masses, self.params.weights, self.params.threads,
+                                        self.params.precision)
         except ValueError as exc:
             raise InputError(f"the core refused the model: {exc}") from exc
         self.supports = supports
@@ -174,6 +176,13 @@ class Simulation:
     @property
     def memory_bytes(self) -> int:
         return int(self._solver.memory_bytes)
+
+    @property
+    def isa(self) -> str:
+        """The instruction-set level the core runs on ("sse2", "avx2", "avx512"; "neon" on
+        aarch64): the widest this CPU has, or the one the environment's CARDIOKIN_ISA forces.
+        Every level gives the same numbers, bit for bit."""
+        return str(self._solver.isa)
 
     # -- timing -------------------------------------------------------------------------
     def contraction_at(self, t: float) -> FloatArray:
@@ -336,6 +345,8 @@ class Simulation:
             "excluded_labels": list(self.excluded_labels),
             "activation_delay_s": _delay_summary(self.activation_delay),
             "threads": int(self._solver.threads),
+            "precision": p.precision,
+            "isa": self.isa,
             "supports": None if self.supports is None else self.supports.describe(),
         }
 

@@ -3,8 +3,9 @@
 // browser: the agreement test against the native core and the wasm ms/frame benchmark.
 //
 //   node web/scripts/run-wasm.mjs --wasm cardiokin.wasm --model DIR --frames K
-//        [--out FILE] [--iterations M] [--warmup W]
+//        [--out FILE] [--iterations M] [--warmup W] [--precision f32|f64]
 //
+// --precision picks the float type of the shape matching (a heart starts in f32).
 // Prints JSON {vertices, frames, ms_per_frame (median), ms_fastest, times, volumes_mm3: {chamber: [...]}} (the
 // state before the first frame is entry 0 of times and volumes); with --out, writes the
 // positions after each frame as float64 (frames × n × 3, little-endian). --warmup W steps W
@@ -79,7 +80,9 @@ function setCurve(mod, h, label, curve) {
   mod.free(v);
 }
 
-function newHeart(mod, model, iterations) {
+const PRECISIONS = { f32: 0, f64: 1 };
+
+function newHeart(mod, model, iterations, precision) {
   const { meta, arrays: a } = model;
   const blocks = ["positions", "tets", "fibers", "masses", "labels", "delay"].map((k) => mod.put(a[k]));
   const [rest, tets, fibers, masses, labels, delay] = blocks.map((b) => b.ptr);
@@ -87,6 +90,10 @@ function newHeart(mod, model, iterations) {
   const h = mod.x.ck_heart_new(rest, meta.vertices, tets, meta.tets, fibers, masses, labels, delay, weights);
   blocks.forEach((b) => mod.free(b));
   if (h === 0) throw new Error(`ck_heart_new: ${mod.error()}`);
+  if (precision !== undefined) {
+    if (!(precision in PRECISIONS)) throw new Error(`--precision must be f32 or f64, got ${precision}`);
+    mod.check(mod.x.ck_heart_set_precision(h, PRECISIONS[precision]), "precision");
+  }
   const t = meta.timing;
   setCurve(mod, h, 255, t.default_curve);
   for (const [label, curve] of Object.entries(t.curves)) setCurve(mod, h, Number(label), curve);
@@ -131,7 +138,7 @@ async function main() {
   const model = readModel(args.model);
   const n = model.meta.vertices;
   const frames = Number(args.frames);
-  const h = newHeart(mod, model, args.iterations === undefined ? undefined : Number(args.iterations));
+  const h = newHeart(mod, model, args.iterations === undefined ? undefined : Number(args.iterations), args.precision);
   const chambers = chamberVolumes(mod, model);
   const volumes = Object.fromEntries(Object.keys(chambers).map((c) => [c, []]));
   const times = [];

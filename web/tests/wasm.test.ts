@@ -67,6 +67,7 @@ describe("cardiokin.wasm through the wrapper", () => {
     const { meta, bin } = modelFiles(m);
     const model = parseModel(meta, bin);
     const heart = mod.newHeart(model, true);
+    heart.setPrecision("f64");
     heart.setCurve(255, model.defaultCurve);
     heart.setParams({ maxContraction: 0, iterations: 5, dt: 0.01, damping: 1, cycle: 1, volumePreservation: true });
     for (let i = 0; i < 5; i++) heart.step();
@@ -82,6 +83,29 @@ describe("cardiokin.wasm through the wrapper", () => {
     expect(heart.time()).toBe(0);
     expect(heart.positions()[3 * 26 + 2]).toBe(1);
     heart.dispose();
+  });
+
+  it("a heart starts in f32 and follows the f64 heart to f32 round-off", () => {
+    const m = cubeGrid(2);
+    const { meta, bin } = modelFiles(m);
+    const model = parseModel(meta, bin);
+    const [fast, reference] = [mod.newHeart(model, true), mod.newHeart(model, true)];
+    expect(fast.precision()).toBe("f32");
+    reference.setPrecision("f64");
+    expect(reference.precision()).toBe("f64");
+    for (const heart of [fast, reference]) {
+      heart.setCurve(255, { kind: "linear", phases: [0, 1], values: [0.5, 0.5] });
+      heart.setParams({ maxContraction: 0.3, iterations: 5, dt: 0.01, damping: 1, cycle: 1, volumePreservation: true });
+      for (let i = 0; i < 5; i++) heart.step();
+    }
+    const [a, b] = [Array.from(fast.positions()), Array.from(reference.positions())];
+    let gap = 0;
+    for (let i = 0; i < a.length; i++) gap = Math.max(gap, Math.abs(a[i] - b[i]));
+    // Different round-off (f32 keeps ~7 digits of these unit coordinates), the same shape.
+    expect(gap).toBeGreaterThan(0);
+    expect(gap).toBeLessThan(1e-5);
+    fast.dispose();
+    reference.dispose();
   });
 
   it("a held heart's sliding vertex stays on its pericardium however hard it is pulled", () => {

@@ -5,7 +5,7 @@
 
 use cardiokin_core::curve::{Curve, Kind};
 use cardiokin_core::linalg::Vec3;
-use cardiokin_core::{CoreError, Solver as CoreSolver, StepParams, SupportSpec, WeightModel};
+use cardiokin_core::{CoreError, Isa, Precision, Solver as CoreSolver, StepParams, SupportSpec, WeightModel};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -102,6 +102,17 @@ fn weight_model(name: &str) -> PyResult<WeightModel> {
     }
 }
 
+/// The instruction-set level: `isa` if given, else the environment's `CARDIOKIN_ISA` (to force
+/// a level in tests), else the widest this CPU runs.
+fn isa_level(isa: Option<&str>) -> PyResult<Isa> {
+    let from_env = std::env::var("CARDIOKIN_ISA").ok();
+    match (isa, from_env) {
+        (Some(name), _) => Isa::parse(name).map_err(to_py),
+        (None, Some(name)) => Isa::parse(&name).map_err(|e| PyValueError::new_err(format!("CARDIOKIN_ISA: {e}"))),
+        (None, None) => Ok(Isa::best()),
+    }
+}
+
 /// The kinematic solver state of one mesh (see docs/algorithm.md).
 #[pyclass(module = "cardiokin._core")]
 struct Solver {
@@ -111,7 +122,8 @@ struct Solver {
 #[pymethods]
 impl Solver {
     #[new]
-    #[pyo3(signature = (rest_points, tets, fibers, masses, weights="anisotropic", threads=0))]
+    #[pyo3(signature = (rest_points, tets, fibers, masses, weights="anisotropic", threads=0, precision="f64", isa=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         rest_points: PyReadonlyArray2<f64>,
@@ -120,15 +132,21 @@ impl Solver {
         masses: PyReadonlyArray1<f64>,
         weights: &str,
         threads: usize,
+        precision: &str,
+        isa: Option<&str>,
     ) -> PyResult<Self> {
+        let precision = Precision::parse(precision).map_err(to_py)?;
+        let isa = isa_level(isa)?;
         let rest = rows3("rest_points", &rest_points)?;
         let tets = tets4(&tets)?;
         let fibers = rows3("fibers", &fibers)?;
         let masses = masses.as_array().to_vec();
         let model = weight_model(weights)?;
-        let inner = py
+        let mut inner = py
             .allow_threads(|| CoreSolver::new(&rest, &tets, &fibers, &masses, model, threads))
             .map_err(to_py)?;
+        inner.set_precision(precision);
+        inner.set_isa(isa).map_err(to_py)?;
         Ok(Solver { inner })
     }
 
@@ -150,6 +168,18 @@ impl Solver {
     #[getter]
     fn threads(&self) -> usize {
         self.inner.threads()
+    }
+
+    /// "f32" or "f64": the float type of the shape-matching iterations.
+    #[getter]
+    fn precision(&self) -> &'static str {
+        self.inner.precision().name()
+    }
+
+    /// The instruction-set level in use ("sse2", "avx2", "avx512"; "neon" on aarch64).
+    #[getter]
+    fn isa(&self) -> &'static str {
+        self.inner.isa().name()
     }
 
     #[getter]

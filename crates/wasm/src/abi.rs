@@ -6,7 +6,7 @@ use std::alloc::{alloc, dealloc, Layout};
 use std::cell::RefCell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::heart::{weight_model, Heart, HeartInput, Params, Vec3};
+use crate::heart::{precision, weight_model, Heart, HeartInput, Params, Vec3};
 use cardiokin_core::cavity::cavity_volume;
 use cardiokin_core::curve::{Curve, Kind};
 
@@ -265,6 +265,33 @@ pub unsafe extern "C" fn ck_heart_set_params(
 #[no_mangle]
 pub unsafe extern "C" fn ck_heart_set_weights(h: *mut Heart, weights: u32) -> i32 {
     status("ck_heart_set_weights", || heart(h)?.set_weights(weight_model(weights)?))
+}
+
+/// Switches the shape matching to f32 (0, a new heart's) or f64 (1), keeping the state.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_precision(h: *mut Heart, code: u32) -> i32 {
+    status("ck_heart_set_precision", || {
+        heart(h)?.set_precision(precision(code)?);
+        Ok(())
+    })
+}
+
+/// 0 for f32, 1 for f64, −1 for a bad handle.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_precision(h: *mut Heart) -> i32 {
+    match heart(h) {
+        Ok(heart) => match heart.precision() {
+            cardiokin_core::Precision::F32 => 0,
+            cardiokin_core::Precision::F64 => 1,
+        },
+        Err(_) => -1,
+    }
 }
 
 /// # Safety

@@ -1,7 +1,7 @@
 //! `Heart`: the core solver with the timing of `cardiokin.simulation.Simulation` (per-label
 //! curves, per-vertex activation delays, excluded labels) and its step parameters.
 
-use cardiokin_core::{Solver, StepParams, SupportSpec, WeightModel};
+use cardiokin_core::{Precision, Solver, StepParams, SupportSpec, WeightModel};
 
 use cardiokin_core::curve::Curve;
 
@@ -44,6 +44,7 @@ impl OwnedSupports {
 pub struct Heart {
     rest: Rest,
     solver: Solver,
+    /// f32 unless set: the page's real-time path (docs/decisions.md, "f32 path").
     supports: Option<OwnedSupports>,
     labels: Vec<u8>,
     delay: Vec<f64>,
@@ -75,9 +76,23 @@ pub fn weight_model(code: u32) -> Result<WeightModel, String> {
     }
 }
 
+/// The precision of a new heart: the viewer's real-time path; f64 on request (ck_heart_set_precision).
+pub const DEFAULT_PRECISION: Precision = Precision::F32;
+
 /// One thread: the wasm core runs in the page's single thread.
-fn new_solver(rest: &Rest, weights: WeightModel) -> Result<Solver, String> {
-    Solver::new(&rest.positions, &rest.tets, &rest.fibers, &rest.masses, weights, 1).map_err(|e| e.to_string())
+fn new_solver(rest: &Rest, weights: WeightModel, precision: Precision) -> Result<Solver, String> {
+    let mut solver =
+        Solver::new(&rest.positions, &rest.tets, &rest.fibers, &rest.masses, weights, 1).map_err(|e| e.to_string())?;
+    solver.set_precision(precision);
+    Ok(solver)
+}
+
+pub fn precision(code: u32) -> Result<Precision, String> {
+    match code {
+        0 => Ok(Precision::F32),
+        1 => Ok(Precision::F64),
+        _ => Err(format!("precision must be 0 (f32) or 1 (f64), got {code}")),
+    }
 }
 
 impl Heart {
@@ -102,7 +117,7 @@ impl Heart {
             fibers: input.fibers.to_vec(),
             masses: input.masses.to_vec(),
         };
-        let solver = new_solver(&rest, weights)?;
+        let solver = new_solver(&rest, weights, DEFAULT_PRECISION)?;
         let mut curves = vec![None; LABELS];
         curves[DEFAULT_CURVE] = Some(Curve::paper_fig5a());
         Ok(Heart {
@@ -156,7 +171,7 @@ impl Heart {
     /// Rebuilds the solver with another weight model, keeping positions, velocities,
     /// forces and supports.
     pub fn set_weights(&mut self, weights: WeightModel) -> Result<(), String> {
-        let mut solver = new_solver(&self.rest, weights)?;
+        let mut solver = new_solver(&self.rest, weights, self.solver.precision())?;
         let err = |e: cardiokin_core::CoreError| e.to_string();
         solver
             .set_state(self.solver.positions(), self.solver.velocities())
@@ -166,6 +181,15 @@ impl Heart {
         solver.set_supports(spec.as_ref()).map_err(err)?;
         self.solver = solver;
         Ok(())
+    }
+
+    /// Switches the float type of the shape matching, keeping the state.
+    pub fn set_precision(&mut self, precision: Precision) {
+        self.solver.set_precision(precision);
+    }
+
+    pub fn precision(&self) -> Precision {
+        self.solver.precision()
     }
 
     /// The pericardium (rest surface triangles, sliding vertices, a stiffness per sliding

@@ -158,6 +158,33 @@ fn forces_move_the_pulled_vertex_and_switching_weights_keeps_the_state() {
 }
 
 #[test]
+fn a_heart_starts_in_f32_and_switches_precision_keeping_its_state() {
+    let (f32_run, f64_run) = (Cube::new(), Cube::new());
+    unsafe {
+        assert_eq!(ck_heart_precision(f32_run.h), 0);
+        assert_eq!(ck_heart_set_precision(f64_run.h, 1), 0, "{}", error());
+        assert_eq!(ck_heart_precision(f64_run.h), 1);
+        for c in [&f32_run, &f64_run] {
+            assert_eq!(ck_heart_set_params(c.h, 0.3, 10, 0.25, 1.0, 1.0, 1), 0);
+            assert_eq!(ck_heart_step(c.h), 0);
+        }
+        let (a, b) = (f32_run.positions(), f64_run.positions());
+        // Different float types give different round-off, but the same shape: f32 keeps
+        // about 7 digits of these unit-cube coordinates.
+        assert_ne!(a, b);
+        assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5), "{a:?} vs {b:?}");
+        // Switching keeps the state, and a weight switch keeps the precision.
+        assert_eq!(ck_heart_set_precision(f32_run.h, 1), 0);
+        assert_eq!(f32_run.positions(), a);
+        assert_eq!(ck_heart_set_weights(f32_run.h, 1), 0);
+        assert_eq!(ck_heart_precision(f32_run.h), 1);
+        assert_eq!(ck_heart_set_precision(f32_run.h, 2), 1);
+        assert!(error().contains("precision"), "{}", error());
+        assert_eq!(ck_heart_precision(std::ptr::dangling_mut()), -1);
+    }
+}
+
+#[test]
 fn bad_parameters_are_refused_with_a_message_and_change_nothing() {
     let c = Cube::new();
     unsafe {

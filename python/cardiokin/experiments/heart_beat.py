@@ -160,8 +160,10 @@ def _check_resumable(out: Path, s: Scenario, record: dict[str, Any]) -> None:
     if not s.output.frames or s.output.every != 1:
         raise InputError("--resume continues from the written frames; it needs "
                          "output.frames = true and output.every = 1")
-    # The folder, the thread count (never changes a result) and the build's timings.
+    # The folder, the thread count and SIMD level (neither changes a result) and the build's
+    # timings.
     check_same_run(out, record, [("scenario", "output", "dir"), ("simulation", "threads"),
+                                 ("simulation", "isa"),
                                  ("model", "geometry_s"), ("model", "fibers_s"),
                                  ("model", "cached")])
 

@@ -142,8 +142,9 @@ def run_lv_cylinder(config: LVCylinderConfig, out_dir: str | Path,
         if not config.write_frames:
             raise InputError("--resume continues from the written frames; it cannot with "
                              "--no-frames")
-        # The thread count never changes a result.
-        check_same_run(out, record, [("config", "threads"), ("simulation", "threads")])
+        # The thread count and the SIMD level never change a result.
+        check_same_run(out, record, [("config", "threads"), ("simulation", "threads"),
+                                     ("simulation", "isa")])
     else:
         out.mkdir(parents=True, exist_ok=True)
         write_json(out / "run.json", record)

@@ -20,6 +20,8 @@ interface Exports {
   ck_heart_set_params(h: Ptr, maxContraction: number, iterations: number, dt: number,
                       damping: number, cycle: number, volumePreservation: number): number;
   ck_heart_set_weights(h: Ptr, weights: number): number;
+  ck_heart_set_precision(h: Ptr, precision: number): number;
+  ck_heart_precision(h: Ptr): number;
   ck_heart_set_supports(h: Ptr, surface: Ptr, k: number, sliding: Ptr, ns: number, stiffness: Ptr,
                         anchored: Ptr, na: number, anchorStiffness: number): number;
   ck_heart_clear_supports(h: Ptr): number;
@@ -45,6 +47,10 @@ export interface SolverParams {
   cycle: number;
   volumePreservation: boolean;
 }
+
+/** The float type of the shape matching: a heart starts in f32, the page's real-time path. */
+export type Precision = "f32" | "f64";
+const PRECISION_CODES: Record<Precision, number> = { f32: 0, f64: 1 };
 
 /** Label id of the default curve in ck_heart_set_curve. */
 export const DEFAULT_CURVE_LABEL = 255;
@@ -217,6 +223,15 @@ export class WasmHeart {
 
   setAnisotropic(anisotropic: boolean): void {
     this.mod.check(this.ex.ck_heart_set_weights(this.handle, anisotropic ? 0 : 1), "weights");
+  }
+
+  /** Switches the float type of the shape matching, keeping the state. */
+  setPrecision(precision: Precision): void {
+    this.mod.check(this.ex.ck_heart_set_precision(this.handle, PRECISION_CODES[precision]), "precision");
+  }
+
+  precision(): Precision {
+    return this.ex.ck_heart_precision(this.handle) === PRECISION_CODES.f64 ? "f64" : "f32";
   }
 
   step(): void {
