@@ -66,5 +66,12 @@ impl Neg for F64x4 {
 /// Lane `l` of a matrix of lanes.
 #[inline(always)]
 pub fn lane<const R: usize, const C: usize>(m: &[[F64x4; C]; R], l: usize) -> [[f64; C]; R] {
-    m.map(|row| row.map(|x| x.0[l]))
+    // Loops rather than `map`, which the compiler left as out-of-line calls in the kernel.
+    let mut out = [[0.0; C]; R];
+    for i in 0..R {
+        for j in 0..C {
+            out[i][j] = m[i][j].0[l];
+        }
+    }
+    out
 }

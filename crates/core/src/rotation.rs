@@ -312,14 +312,16 @@ fn normalisers(a: &[[F64x4; 3]; 3]) -> [Option<f64>; LANES] {
             norm2 = norm2 + x * x;
         }
     }
-    std::array::from_fn(|l| {
+    let mut inv = [None; LANES];
+    for (l, x) in inv.iter_mut().enumerate() {
         let n2 = norm2.0[l];
-        if n2 > 1e-280 && n2 < 1e280 {
+        *x = if n2 > 1e-280 && n2 < 1e280 {
             Some(1.0 / n2.sqrt())
         } else {
             normaliser(&lane(a, l))
-        }
-    })
+        };
+    }
+    inv
 }
 
 /// `newton_step` on four lanes, the same operations and tests written without branches
@@ -351,15 +353,25 @@ fn newton_steps((e2, e3, e4): (F64x4, F64x4, F64x4), lambda: F64x4) -> (F64x4, F
 /// Always inlined, so that it is compiled for the instruction set of the kernel calling it.
 #[inline(always)]
 pub fn nearest_rotations_lanes(a: &[[F64x4; 3]; 3], guess: [f64; LANES]) -> ([[F64x4; 3]; 3], [f64; LANES]) {
+    // Plain loops rather than `from_fn` and `map`, which were left as out-of-line calls.
     let inv = normalisers(a);
-    let scale = F64x4(inv.map(|x| x.unwrap_or(0.0)));
-    let an: [[F64x4; 3]; 3] = a.map(|row| row.map(|x| x * scale));
+    let mut scale = F64x4::splat(0.0);
+    for l in 0..LANES {
+        scale.0[l] = inv[l].unwrap_or(0.0);
+    }
+    let mut an = *a;
+    for row in an.iter_mut() {
+        for x in row.iter_mut() {
+            *x = *x * scale;
+        }
+    }
     let n = horn_matrix(&an);
     let coefficients = characteristic(&an, &n);
     let (e2, e3, e4) = coefficients;
-    let mut lambda = F64x4(std::array::from_fn(|l| {
-        newton_start((e2.0[l], e3.0[l], e4.0[l]), guess[l])
-    }));
+    let mut lambda = F64x4::splat(0.0);
+    for l in 0..LANES {
+        lambda.0[l] = newton_start((e2.0[l], e3.0[l], e4.0[l]), guess[l]);
+    }
     let mut gaps = F64x4::splat(0.0);
     let mut active = [true; LANES];
     // All four chains step together (packed, their divisions overlapped); a finished lane
@@ -379,27 +391,32 @@ pub fn nearest_rotations_lanes(a: &[[F64x4; 3]; 3], guess: [f64; LANES]) -> ([[F
     let p = shifted(&n, lambda);
     // Column 0 nearly always qualifies; the other columns only where it does not.
     let first = adjugate_column(&p, 0);
-    let q: [[f64; 4]; LANES] = std::array::from_fn(|l| {
-        if inv[l].is_none() {
-            return [1.0, 0.0, 0.0, 0.0];
-        }
-        let g = gaps.0[l];
-        let q = if gaps_too_small(g) {
-            None
+    let mut quaternion = [F64x4::splat(0.0); 4];
+    let mut eigenvalues = [f64::NAN; LANES];
+    for l in 0..LANES {
+        let q = if inv[l].is_none() {
+            [1.0, 0.0, 0.0, 0.0]
         } else {
-            pick_adjugate_column(g, |c| {
-                if c == 0 {
-                    first.map(|x| x.0[l])
-                } else {
-                    adjugate_column(&lane(&p, l), c)
-                }
-            })
+            eigenvalues[l] = lambda.0[l];
+            let g = gaps.0[l];
+            let q = if gaps_too_small(g) {
+                None
+            } else {
+                pick_adjugate_column(g, |c| {
+                    if c == 0 {
+                        [first[0].0[l], first[1].0[l], first[2].0[l], first[3].0[l]]
+                    } else {
+                        adjugate_column(&lane(&p, l), c)
+                    }
+                })
+            };
+            q.unwrap_or_else(|| jacobi_top_eigenvector(&lane(&n, l)))
         };
-        q.unwrap_or_else(|| jacobi_top_eigenvector(&lane(&n, l)))
-    });
-    let rotations = rotation_of_quaternion(std::array::from_fn(|k| F64x4(q.map(|q| q[k]))));
-    let eigenvalues = std::array::from_fn(|l| if inv[l].is_some() { lambda.0[l] } else { f64::NAN });
-    (rotations, eigenvalues)
+        for k in 0..4 {
+            quaternion[k].0[l] = q[k];
+        }
+    }
+    (rotation_of_quaternion(quaternion), eigenvalues)
 }
 
 #[cfg(test)]

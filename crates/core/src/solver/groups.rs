@@ -122,13 +122,21 @@ impl<F: Float> RegionGroups<F> {
         let range = self.offsets[h] as usize..self.offsets[h + 1] as usize;
         let mut sum = [[F::default(); PAIR]; 3];
         let mut m = [[[F::default(); PAIR]; 3]; 3];
+        // Plain loops: `from_fn` and `map` here were left as out-of-line calls.
         for (slot, w) in self.members[range.clone()].iter().zip(&self.weights[range]) {
-            let yi = slot.map(|i| y[i as usize]);
-            let xi = slot.map(|i| rest[i as usize]);
-            let p: [[F; PAIR]; 3] = std::array::from_fn(|a| std::array::from_fn(|l| yi[l][a] - anchor[l][a]));
-            let q: [[F; PAIR]; 3] = std::array::from_fn(|b| std::array::from_fn(|l| xi[l][b] - c0[l][b]));
+            let (mut p, mut q) = ([[F::default(); PAIR]; 3], [[F::default(); PAIR]; 3]);
+            for l in 0..PAIR {
+                let (yi, xi) = (y[slot[l] as usize], rest[slot[l] as usize]);
+                for a in 0..3 {
+                    p[a][l] = yi[a] - anchor[l][a];
+                    q[a][l] = xi[a] - c0[l][a];
+                }
+            }
             for a in 0..3 {
-                let wp: [F; PAIR] = std::array::from_fn(|l| w[l] * p[a][l]);
+                let mut wp = [F::default(); PAIR];
+                for l in 0..PAIR {
+                    wp[l] = w[l] * p[a][l];
+                }
                 for l in 0..PAIR {
                     sum[a][l] += wp[l];
                     for b in 0..3 {

@@ -199,26 +199,44 @@ dispatch! {
 #[inline(always)]
 fn match_chunk_body<F: Float>(k: KernelView<'_, F>, inputs: Inputs<'_>, first: usize, out: &mut [RegionFit<F>]) {
     let s = inputs.setup;
+    // Plain loops throughout: `from_fn` and `map` here were left as out-of-line calls.
     for (j, group) in out.chunks_mut(LANES).enumerate() {
         let g = first / LANES + j;
-        let rs: [usize; LANES] = std::array::from_fn(|l| k.groups.region(g, l));
-        let anchor = rs.map(|r| k.shape[r]);
-        let c0 = rs.map(|r| k.rest_centre[r]);
+        let mut rs = [0; LANES];
+        let (mut anchor, mut c0) = ([[F::default(); 3]; LANES], [[F::default(); 3]; LANES]);
+        let (mut fibers, mut scalings) = ([[0.0; 3]; LANES], [[0.0; 2]; LANES]);
+        let (mut guesses, mut inv_weight_sum) = ([f64::NAN; LANES], F64x4::splat(0.0));
+        for l in 0..LANES {
+            let r = k.groups.region(g, l);
+            rs[l] = r;
+            (anchor[l], c0[l]) = (k.shape[r], k.rest_centre[r]);
+            (fibers[l], scalings[l]) = (s.fibers[r], inputs.scalings[r]);
+            inv_weight_sum.0[l] = s.inv_weight_sum[r];
+            if let Some(fit) = group.get(l) {
+                guesses[l] = fit.eigenvalue;
+            }
+        }
         let sums = k.groups.moments(g, k.shape, k.rest, &anchor, &c0);
-        let t = tensor_lanes(rs.map(|r| s.fibers[r]), rs.map(|r| inputs.scalings[r]));
+        let t = tensor_lanes(fibers, scalings);
         let moment = lanes_mat_mul(&sums.m, &t);
-        let guesses = std::array::from_fn(|l| group.get(l).map_or(f64::NAN, |f| f.eigenvalue));
         let (rotations, eigenvalues) = nearest_rotations_lanes(&moment, guesses);
         // g_i^r = L x0_i + o with L = R T, o = c − L c0 (eq. 6), in `region_fit`'s order.
         let linear = lanes_mat_mul(&rotations, &t);
-        let centre: [F64x4; 3] = std::array::from_fn(|a| {
-            F64x4(std::array::from_fn(|l| anchor[l][a].to_f64())) + sums.sum[a] * F64x4(rs.map(|r| s.inv_weight_sum[r]))
-        });
-        let c0: [F64x4; 3] = std::array::from_fn(|b| F64x4(c0.map(|c| c[b].to_f64())));
-        let offset: [F64x4; 3] =
-            std::array::from_fn(|a| centre[a] - (linear[a][0] * c0[0] + linear[a][1] * c0[1] + linear[a][2] * c0[2]));
+        let mut offset = [F64x4::splat(0.0); 3];
+        for a in 0..3 {
+            let (mut y, mut c) = (F64x4::splat(0.0), [F64x4::splat(0.0); 3]);
+            for l in 0..LANES {
+                y.0[l] = anchor[l][a].to_f64();
+                for b in 0..3 {
+                    c[b].0[l] = c0[l][b].to_f64();
+                }
+            }
+            let centre = y + sums.sum[a] * inv_weight_sum;
+            offset[a] = centre - (linear[a][0] * c[0] + linear[a][1] * c[1] + linear[a][2] * c[2]);
+        }
         for (l, fit) in group.iter_mut().enumerate() {
-            *fit = RegionFit::new(&lane(&linear, l), offset.map(|x| x.0[l]), eigenvalues[l]);
+            let o = [offset[0].0[l], offset[1].0[l], offset[2].0[l]];
+            *fit = RegionFit::new(&lane(&linear, l), o, eigenvalues[l]);
         }
     }
 }
@@ -247,12 +265,20 @@ fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Vec3
 /// in the same order.
 #[inline(always)]
 pub(super) fn tensor_lanes(fibers: [Vec3; LANES], scalings: [[f64; 2]; LANES]) -> [[F64x4; 3]; 3] {
-    let k = F64x4(scalings.map(|kt| kt[0]));
-    let transverse = F64x4(scalings.map(|kt| kt[1]));
-    let d: [F64x4; 3] = std::array::from_fn(|i| F64x4(fibers.map(|f| f[i])));
-    std::array::from_fn(|i| {
-        std::array::from_fn(|j| k * d[i] * d[j] + if i == j { transverse } else { F64x4::splat(0.0) })
-    })
+    let (mut k, mut transverse, mut d) = (F64x4::splat(0.0), F64x4::splat(0.0), [F64x4::splat(0.0); 3]);
+    for l in 0..LANES {
+        (k.0[l], transverse.0[l]) = (scalings[l][0], scalings[l][1]);
+        for i in 0..3 {
+            d[i].0[l] = fibers[l][i];
+        }
+    }
+    let mut t = [[F64x4::splat(0.0); 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            t[i][j] = k * d[i] * d[j] + if i == j { transverse } else { F64x4::splat(0.0) };
+        }
+    }
+    t
 }
 
 /// C = A B for matrices in lanes, each entry summed in `mat_mul`'s order.
