@@ -206,7 +206,7 @@ impl Solver {
 
     #[getter]
     fn region_weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.inner.weights().to_vec().into_pyarray(py)
+        self.inner.weights().into_pyarray(py)
     }
 
     /// Outward boundary triangles (k, 3).

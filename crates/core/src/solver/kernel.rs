@@ -75,17 +75,15 @@ struct Inputs<'a> {
 }
 
 impl<F: Float> Kernel<F> {
-    pub(super) fn new(setup: &Setup) -> Self {
+    /// `weights` are w_i^r in the CSR order of the regions.
+    pub(super) fn new(setup: &Setup, weights: &[f64]) -> Self {
         let n = setup.rest.len();
-        let (_, rest_centre) = rest_centres(&setup.regions, &setup.weights, &setup.rest);
+        let (_, rest_centre) = rest_centres(&setup.regions, weights, &setup.rest);
         Kernel {
             rest: setup.rest.iter().map(|&x| vec3_of(x)).collect(),
             rest_centre: rest_centre.into_iter().map(vec3_of).collect(),
-            blend: blend_weights(&setup.regions, &setup.weights)
-                .into_iter()
-                .map(F::of)
-                .collect(),
-            groups: RegionGroups::new(&setup.regions, &setup.weights),
+            blend: blend_weights(&setup.regions, weights).into_iter().map(F::of).collect(),
+            groups: RegionGroups::new(&setup.regions, weights),
             fits: vec![RegionFit::default(); n],
             shape: vec![[F::default(); 3]; n],
             goal: vec![[F::default(); 3]; n],

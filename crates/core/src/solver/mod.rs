@@ -94,8 +94,8 @@ struct Setup {
     fibers: Vec<Vec3>,
     masses: Vec<f64>,
     regions: Regions,
-    /// w_i^r per (region r, member i), CSR order of the regions.
-    weights: Vec<f64>,
+    /// The weight model: w_i^r is recomputed where needed rather than kept (8 B per pair).
+    model: WeightModel,
     /// 1 / Σ_i w_i^r per region.
     inv_weight_sum: Vec<f64>,
     boundary: Boundary,
@@ -108,11 +108,19 @@ enum Kernels {
     F64(Kernel<f64>),
 }
 
+impl Setup {
+    /// w_i^r per (region r, member i), CSR order of the regions.
+    fn weights(&self) -> Vec<f64> {
+        region_weights(&self.regions, &self.rest, &self.fibers, &self.masses, self.model)
+    }
+}
+
 impl Kernels {
-    fn new(precision: Precision, setup: &Setup) -> Self {
+    /// `weights` are `setup.weights()`.
+    fn new(precision: Precision, setup: &Setup, weights: &[f64]) -> Self {
         match precision {
-            Precision::F32 => Kernels::F32(Kernel::new(setup)),
-            Precision::F64 => Kernels::F64(Kernel::new(setup)),
+            Precision::F32 => Kernels::F32(Kernel::new(setup, weights)),
+            Precision::F64 => Kernels::F64(Kernel::new(setup, weights)),
         }
     }
 }
@@ -161,13 +169,13 @@ impl Solver {
             fibers,
             masses: masses.to_vec(),
             regions,
-            weights,
+            model,
             inv_weight_sum,
             boundary,
             rest_volume,
         };
         Ok(Solver {
-            kernel: Kernels::new(Precision::F64, &setup),
+            kernel: Kernels::new(Precision::F64, &setup, &weights),
             isa: Isa::best(),
             setup,
             tets: tets.to_vec(),
@@ -195,8 +203,9 @@ impl Solver {
     pub fn regions(&self) -> &Regions {
         &self.setup.regions
     }
-    pub fn weights(&self) -> &[f64] {
-        &self.setup.weights
+    /// w_i^r per (region r, member i), CSR order of the regions (computed on each call).
+    pub fn weights(&self) -> Vec<f64> {
+        self.setup.weights()
     }
     pub fn boundary_faces(&self) -> &[[u32; 3]] {
         &self.setup.boundary.faces
@@ -222,7 +231,7 @@ impl Solver {
     /// state is kept.
     pub fn set_precision(&mut self, precision: Precision) {
         if precision != self.precision() {
-            self.kernel = Kernels::new(precision, &self.setup);
+            self.kernel = Kernels::new(precision, &self.setup, &self.setup.weights());
         }
     }
 
@@ -252,8 +261,7 @@ impl Solver {
             + size_of::<f64>() * 2 // masses, inverse weight sums
             + size_of::<FixedAxes>()
             + size_of::<[f64; 2]>(); // tensor scalings
-                                     // members, weights.
-        let pairs = s.regions.members.len() * (size_of::<u32>() + size_of::<f64>());
+        let pairs = s.regions.members.len() * size_of::<u32>();
         let kernel = match &self.kernel {
             Kernels::F32(k) => k.memory_bytes(),
             Kernels::F64(k) => k.memory_bytes(),
@@ -428,7 +436,7 @@ fn match_region(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize, eigenvalue_guess
 /// c0_r = Σ w x0 / Σ w, as the kernel computes it.
 #[cfg(test)]
 fn rest_centre(s: &Setup, r: usize) -> Vec3 {
-    rest_centres(&s.regions, &s.weights, &s.rest).1[r]
+    rest_centres(&s.regions, &s.weights(), &s.rest).1[r]
 }
 
 /// The moment matrix A_r = Σ w (y_i − c)(T q_i)ᵀ of eq. 5 and the current centre c_r (eq. 4).
@@ -436,11 +444,12 @@ fn rest_centre(s: &Setup, r: usize) -> Vec3 {
 fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3) {
     let anchor = y[r];
     let c0 = rest_centre(s, r);
+    let weights = s.weights();
     let mut sum = [0.0; 3];
     let mut m = [[0.0; 3]; 3];
     for slot in s.regions.range(r) {
         let i = s.regions.members[slot] as usize;
-        let w = s.weights[slot];
+        let w = weights[slot];
         // Relative to the region's own vertex to keep the products well-conditioned; the shift
         // drops out of the moment because Σ w q = 0.
         let p = sub(y[i], anchor);
