@@ -130,7 +130,8 @@ pub struct Solver {
     tets: Vec<[u32; 4]>,
     positions: Vec<Vec3>,
     velocities: Vec<Vec3>,
-    forces: Vec<Vec3>,
+    /// None until forces are set (most models have none: 24 B per vertex saved).
+    forces: Option<Vec<Vec3>>,
     fixed: Vec<FixedAxes>,
     /// (k, t) of T_r = k d dᵀ + t I for the current frame.
     scalings: Vec<[f64; 2]>,
@@ -181,7 +182,7 @@ impl Solver {
             tets: tets.to_vec(),
             positions: rest.to_vec(),
             velocities: vec![[0.0; 3]; n],
-            forces: vec![[0.0; 3]; n],
+            forces: None,
             fixed: vec![0; n],
             scalings: vec![[0.0, 1.0]; n],
             shape: vec![[0.0; 3]; n],
@@ -255,8 +256,8 @@ impl Solver {
         use std::mem::size_of;
         let s = &self.setup;
         let n = self.n_vertices();
-        // rest, fibers; positions, velocities, forces, goal, shape.
-        let vectors = 7 * size_of::<Vec3>();
+        // rest, fibers; positions, velocities, goal, shape; forces where set.
+        let vectors = (6 + usize::from(self.forces.is_some())) * size_of::<Vec3>();
         let per_vertex = vectors
             + size_of::<f64>() * 2 // masses, inverse weight sums
             + size_of::<FixedAxes>()
@@ -301,7 +302,7 @@ impl Solver {
     pub fn set_forces(&mut self, forces: &[Vec3]) -> Result<(), CoreError> {
         check_len("forces", forces.len(), self.n_vertices())?;
         check_finite("forces", forces)?;
-        self.forces.copy_from_slice(forces);
+        self.forces = Some(forces.to_vec());
         Ok(())
     }
 
@@ -396,7 +397,8 @@ impl Solver {
         // overwritten; `goal` is free) and is swapped in only once every vertex is finite.
         for i in 0..self.n_vertices() {
             let (x, v, g) = (self.positions[i], self.velocities[i], self.shape[i]);
-            let accel = add(scale(self.forces[i], 1.0 / self.setup.masses[i]), p.gravity);
+            let force = self.forces.as_ref().map_or([0.0; 3], |f| f[i]);
+            let accel = add(scale(force, 1.0 / self.setup.masses[i]), p.gravity);
             let (mut new_x, mut new_v) = ([0.0; 3], [0.0; 3]);
             for a in 0..3 {
                 if self.fixed[i] & (1 << a) != 0 {
