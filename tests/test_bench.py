@@ -15,9 +15,9 @@ from typing import Any
 import pytest
 
 from cardiokin.bench import (
-    REFERENCE_ISA,
     REFERENCE_PRECISION,
     WASM_ISA,
+    WASM_PRECISIONS,
     BenchRow,
     is_reference,
     time_core,
@@ -63,10 +63,12 @@ def test_rows_carry_the_story_columns_and_consistent_ratios(tmp_path: Path) -> N
     rows, table = bench(tmp_path, "--sizes", "300", "--threads", "1", "2", "--shuffled", "400")
     assert all(set(r) >= STORY for r in rows)
     assert {r["mesh"] for r in rows} == {"cylinder", "cylinder-shuffled"}
-    assert {(r["backend"], r["precision"], r["isa"]) for r in rows} == {
-        ("native", REFERENCE_PRECISION, REFERENCE_ISA)}
-    shuffled = [(r["threads"], r["vertex_order"]) for r in rows if r["mesh"] != "cylinder"]
-    assert shuffled == [(1, "rcm"), (1, "given"), (2, "rcm"), (2, "given")]
+    assert {r["backend"] for r in rows} == {"native"}
+    assert {r["precision"] for r in rows} == {"f32", "f64"}  # every path of PATHS is timed
+    assert all(r["isa"] for r in rows)  # the level each path ran on, named
+    given = [r["threads"] for r in rows
+             if r["mesh"] != "cylinder" and r["vertex_order"] == "given"]
+    assert given == [1, 2]  # the model's own order, at the reference path only
     check_ratios(rows)
     assert all(0 < r["ms_fastest"] <= r["ms_per_frame"] for r in rows)  # a median's floor
     assert any(r["ratio"] != 1.0 for r in rows)  # the check above compared real pairs
@@ -96,7 +98,9 @@ def test_wasm_rows_are_timed_under_node_against_the_native_reference(tmp_path: P
                         '[fibers]\nmethod = "model"\n')
     rows, _ = bench(tmp_path, "--sizes", "100", "--threads", "1", "--scenarios", str(scenario),
                     "--wasm", str(WASM), "--wasm-runner", str(RUNNER))
-    [wasm] = [r for r in rows if r["backend"] == "wasm"]
+    wasms = [r for r in rows if r["backend"] == "wasm"]
+    assert [r["precision"] for r in wasms] == list(WASM_PRECISIONS)
+    wasm = wasms[-1]
     assert wasm["mesh"] == "small" and wasm["isa"] == WASM_ISA and wasm["threads"] == 1
     assert wasm["precision"] == REFERENCE_PRECISION
     assert wasm["vertices"] == lv_cylinder(radial=2, circumferential=16, axial=4).n_vertices

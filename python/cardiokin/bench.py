@@ -5,10 +5,11 @@ setup time, and the same frame by the NumPy oracle for the speed-up ratio. Any o
 (the built-in hearts, imported or shuffled meshes) is timed in both vertex orders (the
 core's reverse Cuthill–McKee and the model's own), and a wasm build under node.
 
-Every row carries its mesh, backend, precision and SIMD level, and its `ratio`: its
-ms/frame over that of the reference path (native, REFERENCE_PRECISION, REFERENCE_ISA, one
-thread, RCM order) on the same mesh in the same run, which holds on a loaded machine where
-the times themselves do not.
+Every floating frame in the RCM order is timed on each of PATHS (f64 at the target's
+baseline SIMD level, f64 and f32 at the widest level the CPU has). Every row carries its
+mesh, backend, precision and SIMD level, and its `ratio`: its ms/frame over that of the
+reference path (native, f64, the baseline level, one thread, RCM order) on the same mesh in
+the same run, which holds on a loaded machine where the times themselves do not.
 
 A benchmark, never a test: numbers depend on the machine and on what else runs on it, so
 each timing is the median of several frames after a warm-up frame.
@@ -16,6 +17,7 @@ each timing is the median of several frames after a warm-up frame.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import subprocess
@@ -37,13 +39,16 @@ from cardiokin.supports import Supports
 SIZES = (1200, 2500, 7000, 29000, 115000)
 THREADS = (1, 2)
 
-#: The core's one path today: f64 throughout and no runtime SIMD dispatch (its four-lane
-#: arithmetic is portable code at the build's baseline). The one source of every native
-#: row's precision and isa, and the path every ratio is taken against.
-REFERENCE_PRECISION = "f64"
-REFERENCE_ISA = "scalar"
-#: The wasm build's SIMD level (.cargo/config.toml: 128-bit lanes).
+#: The native paths a floating frame is timed on: (precision, SIMD level), the level
+#: "baseline" (the target's: SSE2 on x86-64) or None (the widest the CPU has). The first is
+#: the reference every ratio is taken against; a path the CPU runs as another (no wider
+#: level than the baseline) is timed once.
+PATHS: tuple[tuple[str, str | None], ...] = (("f64", "baseline"), ("f64", None), ("f32", None))
+REFERENCE_PRECISION, REFERENCE_LEVEL = PATHS[0]
+#: The wasm build's SIMD level (.cargo/config.toml: 128-bit lanes) and the precisions its
+#: rows are timed in (the viewer's f32 default first).
 WASM_ISA = "simd128"
+WASM_PRECISIONS = ("f32", "f64")
 #: The two vertex orders a row may time (`cardiokin.ordering`).
 ORDERS = {"rcm": True, "given": False}
 
@@ -61,7 +66,7 @@ class BenchRow:
     mesh: str = "cylinder"
     backend: str = "native"
     precision: str = REFERENCE_PRECISION
-    isa: str = REFERENCE_ISA
+    isa: str = ""
     vertex_order: str = "rcm"
     #: ms_per_frame over the reference row's (module docstring); NaN without one.
     ratio: float = math.nan
@@ -104,16 +109,19 @@ def time_cores(model: Model, threads: int, iterations: int, frames: int,
     threads = limits.thread_count(threads)
     iterations = limits.stiffness_iterations(iterations)
     limits.check_frame_work(model.n_vertices, iterations)
-    variants = [("core", False, order) for order in orders]
-    variants += [("core+pericardium", True, "rcm")] if pericardium else []
-    solvers, rows = [], []
-    for name, held, order_name in variants:
+    variants = [("core", False, order, path) for order in orders
+                for path in (PATHS if order == "rcm" else PATHS[:1])]
+    variants += [("core+pericardium", True, "rcm", PATHS[0])] if pericardium else []
+    solvers, rows, seen = [], [], set()
+    for name, held, order_name, (precision, level) in variants:
         start = time.perf_counter()
         order = vertex_order(model, ORDERS[order_name])
-        solver = core_solver(model, order, threads=threads)
+        solver = core_solver(model, order, threads=threads, precision=precision, isa=level)
         if held:
             hold(solver, supports or Supports.pericardium(model), order)
-        solvers.append((solver, time.perf_counter() - start, name, order_name))
+        if (name, order_name, solver.precision, solver.isa) not in seen:
+            seen.add((name, order_name, solver.precision, solver.isa))
+            solvers.append((solver, time.perf_counter() - start, name, order_name))
     contraction = np.full(model.n_vertices, 0.8)
     times: list[list[float]] = [[] for _ in solvers]
     for _ in range(frames + 1):  # the first frame warms caches and the thread pool
@@ -126,24 +134,25 @@ def time_cores(model: Model, threads: int, iterations: int, frames: int,
         rows.append(BenchRow(model.n_vertices, iterations, threads,
                              1e3 * float(np.median(spent[1:])),
                              solver.memory_bytes / model.n_vertices, setup, pairs, name,
-                             mesh=mesh, vertex_order=order_name,
-                             ms_fastest=1e3 * min(spent[1:])))
+                             mesh=mesh, precision=solver.precision, isa=solver.isa,
+                             vertex_order=order_name, ms_fastest=1e3 * min(spent[1:])))
     return rows
 
 
 def time_wasm(node: str, runner: Path, wasm: Path, model_folder: Path, mesh: str,
-              iterations: int, frames: int) -> BenchRow:
+              iterations: int, frames: int, precision: str = WASM_PRECISIONS[0]) -> BenchRow:
     """ms/frame (median) of the wasm core (one thread) on a web model folder under node, by
     `web/scripts/run-wasm.mjs`: the page's model (RCM-ordered by the export) and timing."""
     command = [node, str(runner), "--wasm", str(wasm), "--model", str(model_folder),
                "--frames", str(frames), "--iterations", str(iterations),
-               "--warmup", str(WASM_WARMUP_FRAMES)]
+               "--warmup", str(WASM_WARMUP_FRAMES), "--precision", precision]
     done = subprocess.run(command, capture_output=True, text=True, timeout=3600)
     if done.returncode != 0:
         raise InputError(f"the wasm run of {mesh} failed: {done.stderr.strip()[-500:]}")
     out = json.loads(done.stdout)
     return BenchRow(int(out["vertices"]), iterations, 1, float(out["ms_per_frame"]),
                     math.nan, math.nan, math.nan, mesh=mesh, backend="wasm", isa=WASM_ISA,
+                    precision=precision,
                     ms_fastest=float(out["ms_fastest"]))
 
 
@@ -152,9 +161,18 @@ def time_wasm(node: str, runner: Path, wasm: Path, model_folder: Path, mesh: str
 WASM_WARMUP_FRAMES = 20
 
 
+@functools.cache
+def reference_isa() -> str:
+    """The name of the reference path's SIMD level on this machine (e.g. "sse2")."""
+    tet = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    solver = _core.Solver(tet, np.array([[0, 1, 2, 3]]), np.tile([1.0, 0, 0], (4, 1)),
+                          np.ones(4), "anisotropic", 1, REFERENCE_PRECISION, REFERENCE_LEVEL)
+    return str(solver.isa)
+
+
 def is_reference(r: BenchRow) -> bool:
     return (r.solver == "core" and r.backend == "native" and r.threads == 1
-            and r.precision == REFERENCE_PRECISION and r.isa == REFERENCE_ISA
+            and r.precision == REFERENCE_PRECISION and r.isa == reference_isa()
             and r.vertex_order == "rcm")
 
 

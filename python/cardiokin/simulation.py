@@ -22,7 +22,7 @@ from cardiokin.curves import ContractionCurve
 from cardiokin.errors import InputError, SimulationError
 from cardiokin.model import Model
 from cardiokin.ordering import VertexOrder
-from cardiokin.params import SolverParams, Weights
+from cardiokin.params import Precision, SolverParams, Weights
 from cardiokin.signals import uninterrupted
 from cardiokin.supports import Supports
 
@@ -82,6 +82,7 @@ class Simulation:
         gravity: tuple[float, float, float] = SolverParams.gravity,
         volume_preservation: bool = SolverParams.volume_preservation,
         threads: int = SolverParams.threads,
+        precision: Precision = SolverParams.precision,
         supports: Supports | None = None,
         reorder_vertices: bool = True,
     ) -> None:
@@ -93,7 +94,7 @@ class Simulation:
         self.params = SolverParams(
             max_contraction=max_contraction, stiffness_iterations=stiffness_iterations, dt=dt,
             damping=damping, weights=weights, volume_preservation=volume_preservation,
-            gravity=gravity, threads=threads)
+            gravity=gravity, threads=threads, precision=precision)
         check_cycle(cycle, self.params.dt)
         limits.check_frame_work(model.n_vertices, self.params.stiffness_iterations)
         self.model = model
@@ -112,7 +113,8 @@ class Simulation:
         self._order = vertex_order(model, self.reorder_vertices)
         o = self._order
         try:
-            self._solver = core_solver(model, o, self.params.weights, self.params.threads)
+            self._solver = core_solver(model, o, self.params.weights, self.params.threads,
+                                       self.params.precision)
         except ValueError as exc:
             raise InputError(f"the core refused the model: {o.user_message(str(exc))}") from exc
         self.supports = supports
@@ -181,6 +183,13 @@ class Simulation:
     @property
     def memory_bytes(self) -> int:
         return int(self._solver.memory_bytes)
+
+    @property
+    def isa(self) -> str:
+        """The instruction-set level the core runs on ("sse2", "avx2", "avx512"; "neon" on
+        aarch64): the widest this CPU has, or the one the environment's CARDIOKIN_ISA forces.
+        Every level gives the same numbers, bit for bit."""
+        return str(self._solver.isa)
 
     # -- timing -------------------------------------------------------------------------
     def contraction_at(self, t: float) -> FloatArray:
@@ -345,6 +354,8 @@ class Simulation:
             "excluded_labels": list(self.excluded_labels),
             "activation_delay_s": _delay_summary(self.activation_delay),
             "threads": int(self._solver.threads),
+            "precision": p.precision,
+            "isa": self.isa,
             "supports": None if self.supports is None else self.supports.describe(),
             "reorder_vertices": self.reorder_vertices,
         }
@@ -357,12 +368,15 @@ def vertex_order(model: Model, reorder: bool = True) -> VertexOrder:
 
 
 def core_solver(model: Model, order: VertexOrder, weights: Weights = SolverParams.weights,
-                threads: int = SolverParams.threads) -> _core.Solver:
-    """The core solver of `model` with its vertices numbered by `order` (ValueError where
-    the core refuses the model)."""
+                threads: int = SolverParams.threads,
+                precision: Precision = SolverParams.precision,
+                isa: str | None = None) -> _core.Solver:
+    """The core solver of `model` with its vertices numbered by `order`, on SIMD level `isa`
+    (None: the widest the CPU has, or $CARDIOKIN_ISA); ValueError where the core refuses
+    the model."""
     return _core.Solver(order.to_internal(model.points), order.renumber(model.tets),
                         order.to_internal(model.require_fibers()),
-                        order.to_internal(model.masses), weights, threads)
+                        order.to_internal(model.masses), weights, threads, precision, isa)
 
 
 def hold(solver: _core.Solver, supports: Supports, order: VertexOrder) -> None:

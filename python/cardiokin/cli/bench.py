@@ -23,6 +23,7 @@ from cardiokin.bench import (
     run_bench,
     shuffled,
     time_heart_setup,
+    WASM_PRECISIONS,
     time_wasm,
     with_ratios,
 )
@@ -121,10 +122,11 @@ def _wasm_rows(wasm: tuple[str, Path, Path], scenarios: list[tuple[str, Scenario
             model_folder = Path(folder) / mesh
             floating = replace(s, boundary=replace(s.boundary, pericardium=False))
             write_model_folder(model_folder, floating, cache)
-            row = time_wasm(*wasm, model_folder, mesh, args.stiffness_iterations,
-                            args.frames)
-            _progress(f"wasm {mesh}: {row.ms_per_frame:.2f} ms/frame")
-            rows.append(row)
+            for precision in WASM_PRECISIONS:
+                row = time_wasm(*wasm, model_folder, mesh, args.stiffness_iterations,
+                                args.frames, precision)
+                _progress(f"wasm {mesh} {precision}: {row.ms_per_frame:.2f} ms/frame")
+                rows.append(row)
     return rows
 
 
