@@ -317,8 +317,12 @@ def test_bench_json_rows(tmp_path: Path) -> None:
                                "--no-oracle", "--heart-setup", "--json", str(target)])
     assert code == 0
     rows = read_json(target)
-    assert isinstance(rows, list) and len(rows) == 2  # floating, then held by a pericardium
-    row, held = rows
+    # Floating on each path of bench.PATHS this machine runs apart, then held by a
+    # pericardium (on the reference path).
+    from cardiokin.bench import PATHS
+
+    assert isinstance(rows, list) and 2 <= len(rows) <= len(PATHS) + 1
+    row, held = rows[0], rows[-1]
     assert set(row) >= BENCH_KEYS and set(held) >= BENCH_KEYS
     radial, circumferential, axial = cylinder_for_vertices(300)
     assert row["vertices"] == radial * circumferential * axial
@@ -342,10 +346,15 @@ def test_bench_rows_per_size_and_thread_count(tmp_path: Path) -> None:
                           "--json", str(target)])
     assert code == 0
     rows = read_json(target)
-    assert [r["threads"] for r in rows] == [1, 1, 2, 2, 1, 1, 2, 2]
-    assert [r["solver"] for r in rows] == ["core", "core+pericardium"] * 4
+    # Per size and thread count: the floating paths, then the held frame (last).
+    held = [r for r in rows if r["solver"] == "core+pericardium"]
+    assert [(r["vertices"], r["threads"]) for r in held] == [
+        (held[0]["vertices"], 1), (held[0]["vertices"], 2),
+        (held[2]["vertices"], 1), (held[2]["vertices"], 2)]
+    assert held[0]["vertices"] < held[2]["vertices"]
+    blocks = [i for i, r in enumerate(rows) if r["solver"] == "core+pericardium"]
+    assert blocks[-1] == len(rows) - 1 and all(rows[i - 1]["solver"] == "core" for i in blocks)
     assert all(r["stiffness_iterations"] == 2 for r in rows)
-    assert rows[0]["vertices"] == rows[3]["vertices"] < rows[4]["vertices"]
 
 
 def test_bench_heart_setup_rows(tmp_path: Path) -> None:

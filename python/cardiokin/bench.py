@@ -33,6 +33,7 @@ from cardiokin.errors import InputError
 from cardiokin.geometry import cylinder_for_vertices, lv_cylinder
 from cardiokin.model import Model
 from cardiokin.ordering import VertexOrder
+from cardiokin.params import Precision
 from cardiokin.simulation import core_solver, hold, vertex_order
 from cardiokin.supports import Supports
 
@@ -43,7 +44,8 @@ THREADS = (1, 2)
 #: "baseline" (the target's: SSE2 on x86-64) or None (the widest the CPU has). The first is
 #: the reference every ratio is taken against; a path the CPU runs as another (no wider
 #: level than the baseline) is timed once.
-PATHS: tuple[tuple[str, str | None], ...] = (("f64", "baseline"), ("f64", None), ("f32", None))
+PATHS: tuple[tuple[Precision, str | None], ...] = (("f64", "baseline"), ("f64", None),
+                                                   ("f32", None))
 REFERENCE_PRECISION, REFERENCE_LEVEL = PATHS[0]
 #: The wasm build's SIMD level (.cargo/config.toml: 128-bit lanes) and the precisions its
 #: rows are timed in (the viewer's f32 default first).

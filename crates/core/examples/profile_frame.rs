@@ -48,7 +48,11 @@ fn main() {
     let (p, tets, fibers) = common::kuhn_block(n_side);
     let n = p.len();
     let numbered = numbering(&order, n, &tets);
-    let (p, tets, fibers) = (numbered.to_internal(&p), numbered.renumber(&tets), numbered.to_internal(&fibers));
+    let (p, tets, fibers) = (
+        numbered.to_internal(&p),
+        numbered.renumber(&tets),
+        numbered.to_internal(&fibers),
+    );
     println!("order {order}: bandwidth {}", bandwidth(&tets));
     let mut runs: Vec<(Solver, f64, Vec<f64>)> = Vec::new();
     for &precision in &precisions {

@@ -15,6 +15,7 @@ from cardiokin.assembly import build_model
 from cardiokin.bench import (
     SIZES,
     THREADS,
+    WASM_PRECISIONS,
     BenchRow,
     format_setup,
     format_table,
@@ -23,7 +24,6 @@ from cardiokin.bench import (
     run_bench,
     shuffled,
     time_heart_setup,
-    WASM_PRECISIONS,
     time_wasm,
     with_ratios,
 )
