@@ -256,11 +256,11 @@ def format_row(r: BenchRow) -> str:
 def order_gains(rows: Sequence[BenchRow]) -> list[str]:
     """(mesh, threads): the RCM order's ms/frame against the model's own, frames alternating
     (medians, then the fastest frames)."""
-    given = {(r.mesh, r.vertices, r.threads): r for r in rows
+    given = {_path_key(r): r for r in rows
              if r.solver == "core" and r.backend == "native" and r.vertex_order == "given"}
     out = []
     for r in rows:
-        key = (r.mesh, r.vertices, r.threads)
+        key = _path_key(r)
         if r.solver != "core" or r.backend != "native" or r.vertex_order != "rcm" or \
                 key not in given:
             continue
@@ -275,10 +275,16 @@ def order_gains(rows: Sequence[BenchRow]) -> list[str]:
 
 def pericardium_costs(rows: Sequence[BenchRow]) -> list[float]:
     """(held − floating) / floating ms/frame for every (vertices, threads) timed both ways."""
-    free = {(r.mesh, r.vertices, r.threads): r.ms_per_frame for r in rows
+    free = {_path_key(r): r.ms_per_frame for r in rows
             if r.solver == "core" and r.backend == "native" and r.vertex_order == "rcm"}
     return [r.ms_per_frame / free[key] - 1.0 for r in rows
-            if r.solver == "core+pericardium" and (key := (r.mesh, r.vertices, r.threads)) in free]
+            if r.solver == "core+pericardium" and (key := _path_key(r)) in free]
+
+
+def _path_key(r: BenchRow) -> tuple[str, int, int, str, str]:
+    """Rows compared with each other (orders, held against floating) share this key: the
+    same mesh, thread count, precision and SIMD level."""
+    return (r.mesh, r.vertices, r.threads, r.precision, r.isa)
 
 
 def format_table(rows: Sequence[BenchRow]) -> str:
