@@ -50,7 +50,17 @@ atrial fibres near the vestibule, and the annulus itself, run parallel to the AV
 (Ho & Sánchez-Quintana 2009, the paper's ref. 25), and the rule needs only the ring
 landmarks the models carry. It ignores Bachmann's bundle, the crista terminalis and the
 pectinate muscles. Without a ring group: a = the model axis, c = the centroid of that
-region's vertices.
+region's vertices. The circle is then turned into the wall, still perpendicular to a:
+it loses its component along n', the part of the wall normal n = ∇φ/|∇φ| perpendicular
+to a, so the fibre is tangent to the wall wherever the wall is not a surface of
+revolution about the ring axis (a real atrium sits off its ring's axis, and its bare
+circles would cross a third of its wall at more than 60°: contracting along them thins
+the wall instead of squeezing the cavity). Where n lies within 15° of a (the wall faces
+along the axis, where the circle already runs within 15° of the wall) the removed share
+falls linearly to zero; a circle within 15° of n has no direction in the wall and counts
+as undefined. On a surface of revolution about a (the idealized heart's atria) n' ⟂ the
+circle: its fibres move only by the tilt of the discrete ∇φ (idealized model A: median
+1°).
 
 Vertices where a frame is undefined (∇φ = 0, ∇ψ ∥ ∇φ, a point on a ring axis) take the
 axis average of their neighbours' fibres; the result's ``notes`` say how many.
@@ -95,6 +105,9 @@ _RULES = {"lv": "LV", "rv": "RV", "septum": "septum", "la": "LA", "ra": "RA",
           "excluded": "excluded"}
 #: Relative size below which a frame vector counts as zero (undefined direction).
 _DEGENERATE = 1e-6
+#: Ring rule (degrees): a wall whose normal is within this angle of the ring axis faces
+#: along it, and a circle direction within it of the wall normal has no part in the wall.
+_FACING_DEG = 15.0
 
 
 @dataclass
@@ -170,7 +183,8 @@ def rule_fibers(model: Model, helix_endo: float = 60.0, helix_epi: float = -60.0
         fibers[vent], ok[vent] = frame_fibers[vent], frame_ok[vent]
     ring = ~vent
     if ring.any():
-        fibers[ring], ok[ring] = _ring_rule(model, chamber, ring, notes)
+        wall_normal = vertex_gradients(model.points, model.tets, depth)[ring]
+        fibers[ring], ok[ring] = _ring_rule(model, chamber, ring, wall_normal, notes)
     if not ok.all():
         fibers = _fill_from_neighbours(model, fibers, ok)
         notes.append(f"{int((~ok).sum())} vertices had an undefined frame and took the "
@@ -321,7 +335,10 @@ def _ventricular(model: Model, rel: FloatArray, fields: dict[str, FloatArray],
 
 
 def _ring_rule(model: Model, chamber: npt.NDArray[np.str_], rows: npt.NDArray[np.bool_],
-               notes: list[str]) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+               wall_normal: FloatArray, notes: list[str]) -> tuple[FloatArray,
+                                                                   npt.NDArray[np.bool_]]:
+    """Ring-rule fibres at `rows` (module docstring), made tangent to the wall whose
+    normal (∇φ, any length) each row gives."""
     rings = {"LA": "mitral_ring", "RA": "tricuspid_ring"}
     axes: dict[str, tuple[FloatArray, FloatArray]] = {}
     for region, group in rings.items():
@@ -351,7 +368,32 @@ def _ring_rule(model: Model, chamber: npt.NDArray[np.str_], rows: npt.NDArray[np
                          f"the region's centroid")
         out[mask], ok[mask] = _normalize(np.cross(normal, pts - centre),
                                          np.linalg.norm(pts - centre, axis=1))
+        out[mask], ok[mask] = _in_the_wall(out[mask], ok[mask], normal,
+                                           wall_normal[mask])
     return out, ok
+
+
+def _in_the_wall(circle: FloatArray, ok: npt.NDArray[np.bool_], axis: FloatArray,
+                 wall_normal: FloatArray) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+    """Unit circle directions about unit `axis` turned into the wall, still perpendicular
+    to the axis: less their component along the part n' of the unit wall normal
+    perpendicular to the axis. The full component goes where |n'| ≥ sin `_FACING_DEG`;
+    below that the wall faces along the axis, the circle already runs within that angle
+    of the wall, and the removed share falls linearly to 0 (no jump where n' turns
+    noisy). A direction left shorter than sin `_FACING_DEG` ran almost across the wall
+    and counts as undefined; so does none where ∇φ = 0 (the circle is kept)."""
+    normal, has_normal = _normalize(wall_normal)
+    across = normal - np.sum(normal * axis, axis=1)[:, None] * axis
+    size = np.linalg.norm(across, axis=1)
+    limit = np.sin(np.radians(_FACING_DEG))
+    # share of the component removed over |n'|² (the component is (c·n')/|n'| along n'/|n'|)
+    share = np.minimum(size / limit, 1.0) / np.maximum(size * size, 1e-300)
+    turned = circle - (np.sum(circle * across, axis=1) * share)[:, None] * across
+    unit, defined = _normalize(turned, np.ones(len(turned)))
+    defined &= np.linalg.norm(turned, axis=1) >= limit
+    keep = ~has_normal
+    unit[keep], defined[keep] = circle[keep], True
+    return unit, ok & defined
 
 
 def _plane_fit(points: FloatArray, name: str) -> tuple[FloatArray, FloatArray]:
