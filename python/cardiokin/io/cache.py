@@ -17,7 +17,9 @@ import numpy as np
 from cardiokin.io.atomic import atomic_path
 from cardiokin.model import Model
 
-FORMAT_VERSION = 1
+#: Part of every key: raised when what a recipe builds changes (2: atrial fibres in the
+#: wall), so entries built by older code are not reused.
+FORMAT_VERSION = 2
 
 
 def default_cache_dir() -> Path:
