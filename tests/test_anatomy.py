@@ -152,6 +152,27 @@ def test_model_a_cavities_and_lv_measures(model_a) -> None:  # type: ignore[no-u
 
 @pytest.mark.slow
 @needs_template
+def test_atrial_fibres_lie_in_the_atrial_wall(model_a) -> None:  # type: ignore[no-untyped-def]
+    from cardiokin.fibers.laplace import vertex_gradients
+    from cardiokin.fibers.rules import chamber_of_vertices, rule_fibers
+
+    model, _ = model_a
+    result = rule_fibers(model)
+    chamber = chamber_of_vertices(model)
+    normal = vertex_gradients(model.points, model.tets, result.depth)
+    size = np.linalg.norm(normal, axis=1)
+    for region in ("LA", "RA"):
+        rows = (chamber == region) & (size > 0)
+        off = np.abs(np.sum(result.fibers[rows] * normal[rows], axis=1)) / size[rows]
+        # |f·n| with n the wall normal ∇φ: measured median and 90th percentile 0.000, 99th
+        # 0.085 (LA) and 0.046 (RA), the largest where the wall faces the ring axis and the
+        # circle is turned less. Bare circles about the AV ring (the atria sit off its
+        # axis) gave medians 0.35 and 0.43: the bounds tell the two apart.
+        assert np.median(off) < 0.05 and np.percentile(off, 90) < 0.1, region
+
+
+@pytest.mark.slow
+@needs_template
 def test_tissue_is_deterministic() -> None:
     from cardiokin.geometry.anatomy import DEFAULT_SCALE, VOXEL_SPACING
     from cardiokin.geometry.anatomy.template import read_template

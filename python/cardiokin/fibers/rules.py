@@ -51,16 +51,14 @@ atrial fibres near the vestibule, and the annulus itself, run parallel to the AV
 landmarks the models carry. It ignores Bachmann's bundle, the crista terminalis and the
 pectinate muscles. Without a ring group: a = the model axis, c = the centroid of that
 region's vertices. The circle is then turned into the wall, still perpendicular to a:
-it loses its component along n', the part of the wall normal n = ∇φ/|∇φ| perpendicular
-to a, so the fibre is tangent to the wall wherever the wall is not a surface of
-revolution about the ring axis (a real atrium sits off its ring's axis, and its bare
-circles would cross a third of its wall at more than 60°: contracting along them thins
-the wall instead of squeezing the cavity). Where n lies within 15° of a (the wall faces
-along the axis, where the circle already runs within 15° of the wall) the removed share
-falls linearly to zero; a circle within 15° of n has no direction in the wall and counts
-as undefined. On a surface of revolution about a (the idealized heart's atria) n' ⟂ the
-circle: its fibres move only by the tilt of the discrete ∇φ (idealized model A: median
-1°).
+f = ±a × n' with n' the part of the wall normal n = ∇φ/|∇φ| perpendicular to a (the one
+direction in the wall parallel to the ring's plane). A real atrium sits off its ring's
+axis, and its bare circles would cross a third of its wall at more than 60°: contracting
+along them thins the wall instead of squeezing the cavity. Where n lies within 15° of a
+(the wall faces along the axis, and the circle already runs within 15° of it) the circle
+only loses a share of its component along n', falling linearly to zero with |n'|. On a
+surface of revolution about a (the idealized heart's atria) a × n' is the circle: its
+fibres move only by the tilt of the discrete ∇φ (idealized model A: median 1°).
 
 Vertices where a frame is undefined (∇φ = 0, ∇ψ ∥ ∇φ, a point on a ring axis) take the
 axis average of their neighbours' fibres; the result's ``notes`` say how many.
@@ -106,7 +104,7 @@ _RULES = {"lv": "LV", "rv": "RV", "septum": "septum", "la": "LA", "ra": "RA",
 #: Relative size below which a frame vector counts as zero (undefined direction).
 _DEGENERATE = 1e-6
 #: Ring rule (degrees): a wall whose normal is within this angle of the ring axis faces
-#: along it, and a circle direction within it of the wall normal has no part in the wall.
+#: along it (its fibres are the circles, turned less).
 _FACING_DEG = 15.0
 
 
@@ -376,21 +374,23 @@ def _ring_rule(model: Model, chamber: npt.NDArray[np.str_], rows: npt.NDArray[np
 def _in_the_wall(circle: FloatArray, ok: npt.NDArray[np.bool_], axis: FloatArray,
                  wall_normal: FloatArray) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
     """Unit circle directions about unit `axis` turned into the wall, still perpendicular
-    to the axis: less their component along the part n' of the unit wall normal
-    perpendicular to the axis. The full component goes where |n'| ≥ sin `_FACING_DEG`;
-    below that the wall faces along the axis, the circle already runs within that angle
-    of the wall, and the removed share falls linearly to 0 (no jump where n' turns
-    noisy). A direction left shorter than sin `_FACING_DEG` ran almost across the wall
-    and counts as undefined; so does none where ∇φ = 0 (the circle is kept)."""
+    to the axis: along ±a × n', n' the part of the unit wall normal perpendicular to the
+    axis (the one such direction in the wall; the sign the circle's), where
+    |n'| ≥ sin `_FACING_DEG`. Below that the wall faces along the axis, the circle already
+    runs within that angle of the wall, and it loses a share of its component along n'
+    falling linearly to 0 with |n'| (no jump where n' turns noisy). Where ∇φ = 0 the
+    circle is kept."""
     normal, has_normal = _normalize(wall_normal)
     across = normal - np.sum(normal * axis, axis=1)[:, None] * axis
     size = np.linalg.norm(across, axis=1)
     limit = np.sin(np.radians(_FACING_DEG))
-    # share of the component removed over |n'|² (the component is (c·n')/|n'| along n'/|n'|)
-    share = np.minimum(size / limit, 1.0) / np.maximum(size * size, 1e-300)
-    turned = circle - (np.sum(circle * across, axis=1) * share)[:, None] * across
+    facing = size < limit
+    along = np.cross(axis, across)
+    along *= np.where(np.sum(along * circle, axis=1) < 0.0, -1.0, 1.0)[:, None]
+    share = 1.0 / np.maximum(size * limit, 1e-300)  # of (c·n') n', over |n'|² at the limit
+    tilted = circle - (np.sum(circle * across, axis=1) * share)[:, None] * across
+    turned = np.where(facing[:, None], tilted, along)
     unit, defined = _normalize(turned, np.ones(len(turned)))
-    defined &= np.linalg.norm(turned, axis=1) >= limit
     keep = ~has_normal
     unit[keep], defined[keep] = circle[keep], True
     return unit, ok & defined
