@@ -185,12 +185,14 @@ def test_tissue_is_deterministic() -> None:
 
 #: The issue's healthy-adult targets (docs/anatomy.md cites each) that the anatomical heart
 #: meets at the defaults, held by its pericardium, last steady beat: (summary path, low,
-#: high). Model A's coarse mesh is stiffer than model B's (measured: LVEF 0.544 at A, 0.613
+#: high). Model A's coarse mesh is stiffer than model B's (measured: LVEF 0.543 at A, 0.618
 #: at B), so the test on A widens the LVEF band by 0.03 below; the other bands are the
-#: targets themselves. Targets it misses (RVEF, atrial emptying, MAPSE, TAPSE, long-axis
-#: shortening) are reported in docs/anatomy.md with the reason, not tested.
+#: targets themselves. The LA empties 0.450 at A, 0.359 at B. Targets it misses (RVEF, the
+#: RA's emptying at B, MAPSE, TAPSE, long-axis shortening) are reported in docs/anatomy.md
+#: with the reason, not tested.
 HELD_TARGETS = [
     (("chambers", "LV", "ejection_fraction"), 0.55 - 0.03, 0.70),
+    (("chambers", "LA", "ejection_fraction"), 0.30, 0.70),
     (("lv", "gcs"), -0.32, -0.20),
     (("lv", "grs"), 0.25, 0.60),
     (("lv", "wall_thickening"), 0.30, 0.70),
