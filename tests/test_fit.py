@@ -395,3 +395,19 @@ def test_other_topology_is_fitted_by_nearest_points() -> None:
     fitted = result.objective.distances(result.beat)
     for name in vertices:
         assert fitted.distance[name].mean() < no_motion.distance[name].mean(), name
+
+
+def test_the_regional_recovery_example_fits_what_its_truth_names(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """examples/fit_regional_synthetic.py (its measured run is in docs/fit.md): the truth
+    gives a value to every parameter of the fit's choice, no more, no fewer."""
+    monkeypatch.syspath_prepend(str(EXAMPLE.parent))  # its sibling import, as when run
+    path = EXAMPLE.parent / "fit_regional_synthetic.py"
+    spec = importlib.util.spec_from_file_location("fit_regional_synthetic", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.end_diastole(tmp_path, None) == "synthetic"
+    problem = build_problem(read_obj_frames(tmp_path, 1.0), choice=module.CHOICE)
+    assert sorted(problem.names) == sorted(module.truth())
+    assert len(problem.names) == 17 + 3 + 2
