@@ -15,7 +15,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "python" / "cardiokin"
 LAYERS: list[dict[str, tuple[str, ...]]] = [
     {"foundation": ("cardiokin._core", "cardiokin._version", "cardiokin.errors", "cardiokin.labels",
                     "cardiokin.params", "cardiokin.checks", "cardiokin.limits",
-                    "cardiokin.signals", "cardiokin.documents", "cardiokin.data")},
+                    "cardiokin.signals", "cardiokin.documents", "cardiokin.data",
+                    "cardiokin.units")},
     {"mesh primitives": ("cardiokin.mesh", "cardiokin.axes", "cardiokin.ordering"),
      "curves": ("cardiokin.curves",)},
     {"model": ("cardiokin.model",)},

@@ -16,11 +16,11 @@ from scipy.sparse.csgraph import connected_components
 
 from cardiokin.mesh import tet_volumes
 from cardiokin.model import DEGENERATE_TET_TOLERANCE, Model
+from cardiokin.units import MM3_PER_ML
 
 __all__ = ["dihedral_angles", "format_report", "mesh_report"]
 
 _EDGES = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
-MM3_PER_ML = 1000.0
 
 
 def dihedral_angles(points: np.ndarray, tets: np.ndarray) -> np.ndarray:

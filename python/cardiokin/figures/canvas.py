@@ -15,10 +15,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cardiokin.io.atomic import atomic_path
+from cardiokin.units import MM3_PER_ML
 
 __all__ = ["MM3_PER_ML", "new_figure", "save_png", "shaded_triangles"]
 
-MM3_PER_ML = 1000.0
 
 
 def new_figure(width: float, height: float) -> Figure:

@@ -29,6 +29,7 @@ from scipy.spatial import cKDTree
 
 from cardiokin.fit.problem import BeatProblem, SimulatedBeat
 from cardiokin.regional import parameter_key
+from cardiokin.units import MM3_PER_ML
 
 __all__ = ["SMOOTHNESS_WEIGHT_MM", "VOLUME_WEIGHT", "Objective", "SurfaceResiduals"]
 
@@ -41,7 +42,6 @@ VOLUME_WEIGHT = 1.0
 #: 1 mm per unit of A^mc: neighbouring segments 0.1 apart cost (0.1 mm)², a tenth of the
 #: 1 mm noise of a typical fitted mesh, so the data decide and the penalty only breaks ties.
 SMOOTHNESS_WEIGHT_MM = 1.0
-_MM3_PER_ML = 1e3
 
 
 @dataclass(frozen=True)
@@ -101,8 +101,8 @@ class Objective:
         out = []
         simulated = self.scaled_volumes(beat)
         for chamber, seen in self.observed_volumes_ml.items():
-            scale = (_MM3_PER_ML * seen[0]) ** (2.0 / 3.0)
-            delta = _MM3_PER_ML * (simulated[chamber] - seen)
+            scale = (MM3_PER_ML * seen[0]) ** (2.0 / 3.0)
+            delta = MM3_PER_ML * (simulated[chamber] - seen)
             out.append(self.volume_weight * delta / scale / np.sqrt(len(seen)))
         return np.concatenate(out) if out else np.zeros(0)
 

@@ -46,6 +46,7 @@ from cardiokin.scenario import (
 from cardiokin.scenario_overrides import apply_overrides
 from cardiokin.simulation import Simulation
 from cardiokin.supports import Supports
+from cardiokin.units import MM3_PER_ML
 
 __all__ = ["AMC_BOUNDS", "ONSET_BOUNDS_S", "PEAK_BOUNDS_S", "BeatProblem", "ParameterChoice",
            "ParameterSpec", "SimulatedBeat", "build_problem", "observed_volumes_ml",
@@ -67,7 +68,6 @@ PEAK_BOUNDS_S = (-0.1, 0.1)
 AMC_STEP, TIME_STEP_S = 0.01, 0.005
 #: An observed vertex must coincide with a model vertex within this (mm; print rounding).
 MATCH_TOLERANCE_MM = 1e-4
-_MM3_PER_ML = 1e3
 
 
 @dataclass(frozen=True)
@@ -277,5 +277,5 @@ def _own_cavity_volumes_ml(chambers: Sequence[str], observed: ObservedMotion
         if name not in observed.vertices:
             raise InputError(f"the observed surfaces have no {name} for the {chamber} volume")
         out[chamber] = np.array([abs(closed_cavity_volume(x, observed.triangles[name]))
-                                 for x in observed.vertices[name]]) / _MM3_PER_ML
+                                 for x in observed.vertices[name]]) / MM3_PER_ML
     return out

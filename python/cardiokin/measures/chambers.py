@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from cardiokin.errors import InputError, MeshError
 from cardiokin.measures.volume import closed_cavity_volume
+from cardiokin.units import MM3_PER_ML
 
 if TYPE_CHECKING:
     from cardiokin.model import Model
@@ -28,7 +29,6 @@ __all__ = ["CHAMBER_SURFACES", "chamber_measures", "chamber_summary", "chamber_v
 CHAMBER_SURFACES = {"LV": "lv_endocardium", "RV": "rv_endocardium",
                     "LA": "la_endocardium", "RA": "ra_endocardium"}
 
-_MM3_PER_ML = 1000.0
 
 
 def volume_measure_name(chamber: str) -> str:
@@ -51,7 +51,7 @@ def chamber_volume_ml(points: ArrayLike, model: Model, chamber: str) -> float:
     if pts.shape != (model.n_vertices, 3):
         raise InputError(f"points must have shape ({model.n_vertices}, 3), got {pts.shape}")
     try:
-        return closed_cavity_volume(pts, tris) / _MM3_PER_ML
+        return closed_cavity_volume(pts, tris) / MM3_PER_ML
     except MeshError as exc:
         raise MeshError(f"surface {CHAMBER_SURFACES[chamber]!r} of the {chamber}: "
                         f"{exc}") from exc
