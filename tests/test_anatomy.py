@@ -187,12 +187,14 @@ def test_tissue_is_deterministic() -> None:
 #: meets at the defaults, held by its pericardium, last steady beat: (summary path, low,
 #: high). Model A's coarse mesh is stiffer than model B's (measured: LVEF 0.543 at A, 0.618
 #: at B), so the test on A widens the LVEF band by 0.03 below; the other bands are the
-#: targets themselves. The LA empties 0.450 at A, 0.359 at B. Targets it misses (RVEF, the
-#: RA's emptying at B, MAPSE, TAPSE, long-axis shortening) are reported in docs/anatomy.md
-#: with the reason, not tested.
+#: targets themselves. Measured at A (B): LA 0.450 (0.359), RA 0.375 (0.271), GLS −20.5 %
+#: (−13.0 %). Targets it misses (RVEF; at B the RA's emptying and GLS; MAPSE, TAPSE,
+#: long-axis shortening) are reported in docs/anatomy.md with the reason, not tested.
 HELD_TARGETS = [
     (("chambers", "LV", "ejection_fraction"), 0.55 - 0.03, 0.70),
     (("chambers", "LA", "ejection_fraction"), 0.30, 0.70),
+    (("chambers", "RA", "ejection_fraction"), 0.30, 0.70),
+    (("lv", "gls"), -0.24, -0.16),
     (("lv", "gcs"), -0.32, -0.20),
     (("lv", "grs"), 0.25, 0.60),
     (("lv", "wall_thickening"), 0.30, 0.70),
