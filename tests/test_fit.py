@@ -29,8 +29,8 @@ from cardiokin.sweep import ClusterSettings
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "fit_synthetic.py"
 
 
-def _example() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("fit_synthetic", EXAMPLE)
+def _example(path: Path = EXAMPLE) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(path.stem, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -402,11 +402,7 @@ def test_the_regional_recovery_example_fits_what_its_truth_names(
     """examples/fit_regional_synthetic.py (its measured run is in docs/fit.md): the truth
     gives a value to every parameter of the fit's choice, no more, no fewer."""
     monkeypatch.syspath_prepend(str(EXAMPLE.parent))  # its sibling import, as when run
-    path = EXAMPLE.parent / "fit_regional_synthetic.py"
-    spec = importlib.util.spec_from_file_location("fit_regional_synthetic", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _example(EXAMPLE.parent / "fit_regional_synthetic.py")
     assert module.end_diastole(tmp_path, None) == "synthetic"
     problem = build_problem(read_obj_frames(tmp_path, 1.0), choice=module.CHOICE)
     assert sorted(problem.names) == sorted(module.truth())

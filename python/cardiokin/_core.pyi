@@ -48,6 +48,7 @@ class Solver:
     def tissue_volume(self) -> float: ...
 
 MIN_PHASE_GAP: float
+BASELINE_ISA: str
 
 def step_defaults() -> dict[str, object]: ...
 def curve_values(kind: str, phases: npt.NDArray[np.float64], values: npt.NDArray[np.float64],

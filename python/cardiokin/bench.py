@@ -17,7 +17,6 @@ each timing is the median of several frames after a warm-up frame.
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import subprocess
@@ -46,7 +45,7 @@ THREADS = (1, 2)
 #: level than the baseline) is timed once.
 PATHS: tuple[tuple[Precision, str | None], ...] = (("f64", "baseline"), ("f64", None),
                                                    ("f32", None))
-REFERENCE_PRECISION, REFERENCE_LEVEL = PATHS[0]
+REFERENCE_PRECISION = PATHS[0][0]  # at the baseline level, _core.BASELINE_ISA
 #: The wasm build's SIMD level (.cargo/config.toml: 128-bit lanes) and the precisions its
 #: rows are timed in (the viewer's f32 default first).
 WASM_ISA = "simd128"
@@ -163,18 +162,9 @@ def time_wasm(node: str, runner: Path, wasm: Path, model_folder: Path, mesh: str
 WASM_WARMUP_FRAMES = 20
 
 
-@functools.cache
-def reference_isa() -> str:
-    """The name of the reference path's SIMD level on this machine (e.g. "sse2")."""
-    tet = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
-    solver = _core.Solver(tet, np.array([[0, 1, 2, 3]]), np.tile([1.0, 0, 0], (4, 1)),
-                          np.ones(4), "anisotropic", 1, REFERENCE_PRECISION, REFERENCE_LEVEL)
-    return str(solver.isa)
-
-
 def is_reference(r: BenchRow) -> bool:
     return (r.solver == "core" and r.backend == "native" and r.threads == 1
-            and r.precision == REFERENCE_PRECISION and r.isa == reference_isa()
+            and r.precision == REFERENCE_PRECISION and r.isa == _core.BASELINE_ISA
             and r.vertex_order == "rcm")
 
 

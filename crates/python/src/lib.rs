@@ -497,5 +497,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vertex_order, m)?)?;
     m.add_function(wrap_pyfunction!(bandwidth, m)?)?;
     m.add("MIN_PHASE_GAP", cardiokin_core::curve::MIN_PHASE_GAP)?;
+    // The name of the target's baseline SIMD level ("sse2" on x86-64), which `isa="baseline"`
+    // selects.
+    m.add("BASELINE_ISA", Isa::Baseline.name())?;
     Ok(())
 }
