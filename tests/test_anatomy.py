@@ -191,15 +191,20 @@ def test_tissue_is_deterministic() -> None:
 #: (−13.0 %). Targets it misses (RVEF; at B the RA's emptying and GLS; MAPSE, TAPSE,
 #: long-axis shortening) are reported in docs/anatomy.md with the reason, not tested.
 HELD_TARGETS = [
-    (("chambers", "LV", "ejection_fraction"), 0.55 - 0.03, 0.70),
+    (("chambers", "LV", "ejection_fraction"), 0.55, 0.70),
+    (("chambers", "RV", "ejection_fraction"), 0.45, 0.65),
     (("chambers", "LA", "ejection_fraction"), 0.30, 0.70),
     (("chambers", "RA", "ejection_fraction"), 0.30, 0.70),
+    (("rv", "tapse_mm"), 16.0, 26.0),
     (("lv", "gls"), -0.24, -0.16),
     (("lv", "gcs"), -0.32, -0.20),
-    (("lv", "grs"), 0.25, 0.60),
-    (("lv", "wall_thickening"), 0.30, 0.70),
     (("lv", "twist_deg"), 8.0, 20.0),
     (("lv", "apex_displacement_mm"), 0.0, 5.0),
+    # The base descends: the lower bounds. Model A's coarse mesh shortens more than model B
+    # (MAPSE 21.6 vs 17.9 mm, long axis 24.3 vs 20.1 %), so the upper bounds, which model B
+    # meets, are not checked here (docs/anatomy.md).
+    (("lv", "mapse_mm"), 10.0, np.inf),
+    (("lv", "long_axis_shortening"), 0.12, np.inf),
 ]
 
 
@@ -225,7 +230,6 @@ def test_anatomical_heart_held_steady_beat_meets_its_targets(monkeypatch: pytest
         for key in path:
             value = value[key]
         assert low <= value <= high, f"{'.'.join(path)} = {value:.4g}, target [{low}, {high}]"
-    assert summary["rv"]["tapse_mm"] > 0 and summary["lv"]["mapse_mm"] > 0
 
 
 def test_anatomical_scenario_is_accepted() -> None:

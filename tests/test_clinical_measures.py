@@ -168,7 +168,7 @@ def test_tapse_of_a_shrinking_rv(heart_a: Model) -> None:
     x = heart_a.points
     centre = x[ring].mean(axis=0)
     rv = np.unique(heart_a.surfaces["rv_endocardium"])
-    apex = x[rv[np.argmax(np.linalg.norm(x[rv] - centre, axis=1))]]
+    apex = x[rv[np.argmin(x[rv] @ LVMeasures(heart_a).axis)]]  # lowest along the long axis
     s = 0.8
     # Scaling about the RV apex pulls the ring's centroid straight towards it by (1 - s).
     out = summary_of(clinical, [x, scaled(x, apex, s)])

@@ -201,19 +201,26 @@ def supports(s: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("volume_preservation", [False, True], ids=["free-volume", "vp"])
-def test_beat_with_supports(mesh: Scene, volume_preservation: bool) -> None:
+@pytest.mark.parametrize("placed", [False, True], ids=["unplaced", "placed"])
+def test_beat_with_supports(mesh: Scene, volume_preservation: bool, placed: bool) -> None:
     """The pericardium and anchors (docs/algorithm.md, "Supports") with forces and gravity
-    pulling the goals off the surface, and the volume correction around the held vertices."""
+    pulling the goals off the surface, and the volume correction around the held vertices;
+    placed, the bottom anchors also place the heart and top ones turn it."""
     rust, ref = pair(mesh, "anisotropic")
     surface, sliding, anchored = supports(mesh)
+    placing = anchored[:0]
+    if placed:  # the bottom anchors place it; three top ones, out of plane, orient it
+        top = sliding[np.argsort(mesh.points[sliding, 2])[-3:]]
+        sliding, anchored, placing = np.setdiff1d(sliding, top), np.union1d(anchored, top), anchored
     stiffness = np.linspace(0.3, 1.0, len(sliding))  # a profile, one value per vertex
     for solver in (rust, ref):
-        solver.set_supports(surface, sliding, stiffness, anchored, 0.5)
+        solver.set_supports(surface, sliding, stiffness, anchored, 0.5, placing)
     run_both(rust, ref, contraction_schedule(mesh.n, FRAMES, 12), drag_forces(mesh, FRAMES, 13),
              max_contraction=0.5, stiffness_iterations=4, dt=0.01, damping=0.05,
              gravity=(0.0, 0.0, -9810.0), volume_preservation=volume_preservation)
     report = rust.support_report()
     assert report["sliding"] == len(sliding) and report["max_sliding_correction_mm"] > 1e-3
+    assert (report["placement_mm"] > 0.0 and report["placement_deg"] > 0.0) == placed
 
 
 def test_from_given_state(mesh: Scene) -> None:

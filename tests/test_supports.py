@@ -288,9 +288,10 @@ def test_a_scenario_run_reports_its_boundary(tmp_path: Path) -> None:
         assert (run["simulation"]["supports"] is None) is not on
         rows = np.loadtxt(out / "lv_measures.csv", delimiter=",", skiprows=1)
         assert rows.shape[0] == 67
-        apex[on] = summary["lv"]["long_axis_shortening"]
-    # Floating, the apical cap caves in (long axis −15 %); held, the long axis shortens less.
-    assert apex[True] < apex[False]
+        apex[on] = summary["lv"]["apex_displacement_mm"]
+    # Floating, the apex rises with the shortening (centre of mass kept); held, the apical
+    # cap places the heart and stays at rest (to the anchors' round-off).
+    assert apex[True] < 1e-6 < 1.0 < apex[False]
 
 
 def test_demo_without_pericardium_floats(tmp_path: Path) -> None:

@@ -247,7 +247,8 @@ class OracleSupports:
     """
 
     def __init__(self, x0: Array, surface: IntArray, sliding: IntArray, stiffness: Array,
-                 anchored: IntArray, anchor_stiffness: float) -> None:
+                 anchored: IntArray, anchor_stiffness: float,
+                 placing: IntArray | None = None) -> None:
         self.x0 = x0
         self.surface = np.asarray(surface, dtype=np.int64).reshape(-1, 3)
         self.sliding = [int(v) for v in sliding]
@@ -255,6 +256,13 @@ class OracleSupports:
         self.stiffness = np.broadcast_to(np.asarray(stiffness, dtype=np.float64),
                                          (len(self.sliding),))  # k per sliding vertex
         self.anchor_stiffness = anchor_stiffness
+        self.placing = [] if placing is None else [int(v) for v in placing]
+        pivot = x0[self.placing].mean(axis=0) if self.placing else np.zeros(3)
+        others = [v for v in self.anchored if v not in self.placing] if self.placing else []
+        q = x0[others] - pivot
+        spread = np.linalg.eigvalsh(q.T @ q)[1] if others else 0.0  # not on one line
+        self.orienting = others if others and spread > 1e-6 * np.sum(q * q) else []
+        self.orienting_offsets = x0[self.orienting] - pivot
         self.neighbours: dict[int, list[int]] = {}
         self.fans: dict[int, list[int]] = {}
         for t, tri in enumerate(self.surface):
@@ -285,9 +293,16 @@ class OracleSupports:
         return min(candidates, key=lambda q: float(np.linalg.norm(q - p)))
 
     def apply(self, g: Array) -> tuple[Array, dict[int, int]]:
-        """g ← g + k (P(g) − g) on sliding vertices, g + k_a (x0 − g) on anchored ones; and
-        the homes found (kept by the caller once the step succeeds)."""
+        """The placement (g moved rigidly: the placing vertices' centroid to rest, turned to
+        align the other anchors' offsets from it with their rest ones; none: unmoved); then
+        g ← g + k (P(g) − g) on sliding vertices, g + k_a (x0 − g) on anchored ones; and the
+        homes found (kept by the caller once the step succeeds)."""
         g = g.copy()
+        if self.placing:  # g ← x0_p + R (g − p), p the placing centroid, R the best turn
+            pivot = g[self.placing].mean(axis=0)
+            a = g[self.orienting] - pivot
+            turn = nearest_rotation(self.orienting_offsets.T @ a) if self.orienting else np.eye(3)
+            g = self.x0[self.placing].mean(axis=0) + (g - pivot) @ turn.T
         homes = {}
         for v, k in zip(self.sliding, self.stiffness, strict=True):
             homes[v] = self.nearest_vertex(self.home[v], g[v])
@@ -322,10 +337,11 @@ class OracleSolver:
 
     def set_supports(self, surface: npt.ArrayLike, sliding: npt.ArrayLike,
                      stiffness: npt.ArrayLike, anchored: npt.ArrayLike,
-                     anchor_stiffness: float) -> None:
+                     anchor_stiffness: float, placing: npt.ArrayLike | None = None) -> None:
         self.supports = OracleSupports(self.x0, np.asarray(surface), np.asarray(sliding),
                                        np.asarray(stiffness, dtype=np.float64),
-                                       np.asarray(anchored), anchor_stiffness)
+                                       np.asarray(anchored), anchor_stiffness,
+                                       None if placing is None else np.asarray(placing))
 
     def goal(self, contraction: Array, max_contraction: float, stiffness_iterations: int,
              volume_preservation: bool) -> Array:

@@ -48,6 +48,9 @@ DEFAULT_PROFILE = "apex-to-base"
 #: The anchor rules `Supports.pericardium` knows, in the order they are applied.
 ANCHOR_RULES = ("venous-inlets", "great-vessels", "apex")
 DEFAULT_ANCHORS: tuple[str, ...] = ANCHOR_RULES
+#: The anchor rules whose vertices place the heart (the apex rests on the diaphragm; the
+#: atria hang from the veins and stretch as the base descends), docs/algorithm.md.
+PLACING_ANCHORS: tuple[str, ...] = ("apex",)
 
 
 @dataclass(frozen=True)

@@ -384,7 +384,7 @@ def hold(solver: _core.Solver, supports: Supports, order: VertexOrder) -> None:
     refuses them)."""
     solver.set_supports(order.renumber(supports.surface), order.renumber(supports.sliding),
                         supports.sliding_stiffness, order.renumber(supports.anchored),
-                        supports.anchor_stiffness)
+                        supports.anchor_stiffness, order.renumber(supports.placing))
 
 
 class _Corrections:

@@ -46,6 +46,7 @@ from cardiokin.params import (
     DEFAULT_ANCHORS,
     DEFAULT_PROFILE,
     PERICARDIUM_STIFFNESS,
+    PLACING_ANCHORS,
     ROOF_FRACTION,
     STIFFNESS_PROFILES,
 )
@@ -72,11 +73,17 @@ class Supports:
     anchor_stiffness: float = ANCHOR_STIFFNESS
     anchors: dict[str, int] = field(default_factory=dict)
     profile: str = "given"
+    #: Anchored vertices that place the heart (their centroid kept at rest by a translation
+    #: of the whole goal each frame); empty: the heart's centre of mass places it.
+    placing: IntArray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "surface", _indices("surface", self.surface, (-1, 3)))
         object.__setattr__(self, "sliding", _indices("sliding", self.sliding, (-1,)))
         object.__setattr__(self, "anchored", _indices("anchored", self.anchored, (-1,)))
+        object.__setattr__(self, "placing", _indices("placing", self.placing, (-1,)))
+        if not np.isin(self.placing, self.anchored).all():
+            raise InputError("supports: placing vertices must be anchored vertices")
         object.__setattr__(self, "stiffness", _per_vertex_stiffness(self.stiffness,
                                                                     len(self.sliding)))
         _check_stiffness("anchor_stiffness", self.anchor_stiffness)
@@ -102,12 +109,15 @@ class Supports:
         chosen = {name: _anchor_vertices(model, epicardium, name) for name in anchors}
         anchored = np.unique(np.concatenate([np.zeros(0, np.int64), *chosen.values()]))
         sliding = np.setdiff1d(_ventricular(model, epicardium), anchored)
+        placing = np.unique(np.concatenate([np.zeros(0, np.int64), *(
+            chosen[name] for name in PLACING_ANCHORS if name in chosen)]))
+        counts = {name: len(v) for name, v in chosen.items()}
         height = _apex_to_base(model, sliding) if profile == "apex-to-base" else None
         if height is None:
-            return cls(surface, sliding, anchored, stiffness, anchor_stiffness,
-                       {name: len(v) for name, v in chosen.items()}, "uniform")
+            return cls(surface, sliding, anchored, stiffness, anchor_stiffness, counts,
+                       "uniform", placing)
         return cls(surface, sliding, anchored, stiffness * (1.0 - height) ** 2,
-                   anchor_stiffness, {name: len(v) for name, v in chosen.items()}, profile)
+                   anchor_stiffness, counts, profile, placing)
 
     @property
     def sliding_stiffness(self) -> npt.NDArray[np.float64]:
@@ -117,7 +127,7 @@ class Supports:
     def validate_for(self, model: Model) -> None:
         """Raises InputError where an index lies outside the model."""
         n = model.n_vertices
-        for name in ("surface", "sliding", "anchored"):
+        for name in ("surface", "sliding", "anchored", "placing"):
             bad = np.flatnonzero(getattr(self, name).ravel() >= n)
             if bad.size:
                 raise InputError(f"supports: {name} entry {bad[0]} is vertex "
@@ -132,7 +142,7 @@ class Supports:
                 "stiffness": float(k.max()) if k.size else 0.0,
                 "mean_stiffness": float(k.mean()) if k.size else 0.0,
                 "stiffness_profile": self.profile, "anchor_stiffness": self.anchor_stiffness,
-                "anchors": dict(self.anchors)}
+                "anchors": dict(self.anchors), "placing_vertices": len(self.placing)}
 
 
 def _indices(name: str, value: Any, shape: tuple[int, ...]) -> IntArray:

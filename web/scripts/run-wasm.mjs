@@ -104,10 +104,11 @@ function newHeart(mod, model, iterations, precision) {
   const held = meta.boundary ?? { pericardium: false };
   if (held.pericardium) {
     const [surface, sliding, stiffness, anchored] = [held.surface, held.sliding, held.stiffness, held.anchored].map((k) => a[k]);
-    const blocks = [surface, sliding, stiffness, anchored].map((x) => mod.put(x));
-    const [sp, lp, kp, ap] = blocks.map((b) => b.ptr);
+    const placing = held.placing ? a[held.placing] : new Uint32Array(0);
+    const blocks = [surface, sliding, stiffness, anchored, placing].map((x) => mod.put(x));
+    const [sp, lp, kp, ap, pp] = blocks.map((b) => b.ptr);
     mod.check(mod.x.ck_heart_set_supports(h, sp, surface.length / 3, lp, sliding.length, kp, ap, anchored.length,
-      held.anchor_stiffness), "supports");
+      held.anchor_stiffness, pp, placing.length), "supports");
     blocks.forEach((b) => mod.free(b));
   }
   return h;

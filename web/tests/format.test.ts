@@ -45,6 +45,9 @@ describe("parseModel", () => {
     expect(s && Array.from(s.sliding)).toEqual([0, 1, 4]);
     expect(s && Array.from(s.stiffness)).toEqual([1, 0.5, 0.25]);
     expect(s && [s.anchorStiffness, s.anchored[0]]).toEqual([0.5, 26]);
+    expect(s && s.placing.length).toBe(0); // a model from before the placement: none
+    const placed = parseModel({ ...meta, boundary: { ...boundary, placing: "anchored_vertices" } }, bin).supports;
+    expect(placed && Array.from(placed.placing)).toEqual([26]);
     const missing = { ...boundary, anchored: "missing" };
     expect(() => parseModel({ ...meta, boundary: missing }, bin)).toThrowError(/missing/);
     const short = { ...boundary, sliding: "anchored_vertices" };

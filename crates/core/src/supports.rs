@@ -3,9 +3,12 @@
 //! - The pericardium: sliding vertices (the epicardium) are pulled towards the closest point
 //!   of a rest surface (the rest epicardium), so they slide along it instead of floating.
 //! - Anchors: vertices pulled towards their rest positions (venous inlets, great vessels).
+//! - Placement, before both: the anchors that place the heart (the apex) move the whole goal
+//!   rigidly to put their centroid at rest, turned to align the other anchors; a rigid
+//!   motion changes no region's fit and keeps the goal within its extent of the rest place.
 //!
-//! Both act on the goal positions as a blend g ← g + k (p − g) with p in a bounded set (the
-//! rest surface, a rest point) and a stiffness k ∈ [0, 1] per frame, like the shape-matching
+//! The two blends act on the goal positions as g ← g + k (p − g), p in a bounded set (the
+//! rest surface, a rest point) and k ∈ [0, 1] a stiffness per frame, like the shape-matching
 //! α: a convex blend towards a bounded set never moves a goal further from it, so the update
 //! stays unconditionally stable; velocities follow from the positions (eq. 8), no penalty
 //! forces. Set up once from the rest shape; each frame is a gather (one projection per sliding
@@ -17,8 +20,9 @@
 //! distance falls strictly), and the closest point is taken over the triangles around it.
 
 use crate::error::{input, CoreError};
-use crate::linalg::{add, cross, dot, norm, scale, sub, Vec3};
+use crate::linalg::{add, cross, det, dot, mat_vec, norm, scale, sub, Mat3, Vec3};
 use crate::parallel::Pool;
+use crate::rotation::nearest_rotation;
 
 /// Triangles with area ≤ this · (longest edge)² are degenerate (no closest point direction).
 const DEGENERATE_TRIANGLE: f64 = 1e-12;
@@ -36,6 +40,10 @@ pub struct SupportSpec<'a> {
     pub anchored: &'a [u32],
     /// k of the anchor blend, in [0, 1] per frame.
     pub anchor_stiffness: f64,
+    /// Anchored vertices that place the heart: before the blends, the whole goal is moved
+    /// rigidly so that their centroid is at its rest place, turned about it to best align
+    /// the other anchors with their rest offsets (empty: no placement).
+    pub placing: &'a [u32],
 }
 
 /// What the supports did to the goal in the last frame (lengths in mm).
@@ -49,6 +57,9 @@ pub struct SupportReport {
     /// Mean and largest |k (x0 − g)| over the anchored vertices.
     pub mean_anchor_correction: f64,
     pub max_anchor_correction: f64,
+    /// |t| of the placement (the translation of the placing centroid) and its angle (rad).
+    pub placement: f64,
+    pub placement_angle: f64,
 }
 
 /// A triangle surface at rest, with the adjacency the closest-point search walks on.
@@ -254,6 +265,12 @@ pub(crate) struct Supports {
     anchored: Vec<u32>,
     anchor_rest: Vec<Vec3>,
     anchor_stiffness: f64,
+    placing: Vec<u32>,
+    /// Rest centroid of the placing vertices, and the anchors that orient the heart about it
+    /// (the others, where their rest offsets span space; none: no turn).
+    placing_rest: Vec3,
+    orienting: Vec<u32>,
+    orienting_offsets: Vec<Vec3>,
     /// Per mesh vertex: sliding or anchored (the volume correction leaves these alone).
     held: Vec<bool>,
     /// The tracked nearest surface vertex of each sliding vertex, and its rest value.
@@ -294,6 +311,13 @@ impl Supports {
                 held[v as usize] = true;
             }
         }
+        if let Some(&v) = spec.placing.iter().find(|&&v| !spec.anchored.contains(&v)) {
+            return input(format!(
+                "placing vertex {v} is not anchored (placing vertices are a subset of the anchors)"
+            ));
+        }
+        let placing_rest = centroid(rest, spec.placing);
+        let orienting = orienting_anchors(rest, spec, placing_rest);
         let start_home = spec
             .sliding
             .iter()
@@ -310,6 +334,10 @@ impl Supports {
             anchor_rest: spec.anchored.iter().map(|&v| rest[v as usize]).collect(),
             anchored: spec.anchored.to_vec(),
             anchor_stiffness: spec.anchor_stiffness,
+            placing: spec.placing.to_vec(),
+            placing_rest,
+            orienting_offsets: orienting.iter().map(|&v| sub(rest[v as usize], placing_rest)).collect(),
+            orienting,
             held,
             home: start_home.clone(),
             projections: vec![Projection::default(); spec.sliding.len()],
@@ -325,6 +353,7 @@ impl Supports {
 
     /// The goal blend: sliding goals towards the rest surface, anchored ones towards rest.
     pub(crate) fn apply(&mut self, goal: &mut [Vec3], pool: &Pool) {
+        let (placement, placement_angle) = self.place(goal);
         let (surface, sliding, home) = (&self.surface, &self.sliding, &self.home);
         let shared: &[Vec3] = goal;
         pool.for_chunks(&mut self.projections, |first, out| {
@@ -341,6 +370,8 @@ impl Supports {
         let mut report = SupportReport {
             sliding: self.sliding.len(),
             anchored: self.anchored.len(),
+            placement,
+            placement_angle,
             ..SupportReport::default()
         };
         let slides = self
@@ -354,6 +385,39 @@ impl Supports {
         let (mean, max) = blend(goal, &self.anchored, anchors);
         (report.mean_anchor_correction, report.max_anchor_correction) = (mean, max);
         self.pending = report;
+    }
+
+    /// Moves the whole goal rigidly: the placing vertices' centroid to rest, turned about it to
+    /// best align the orienting anchors. Shape matching keeps the heart's centre of mass, so
+    /// without it a held apex would only stretch the regions around it while the rest of the
+    /// heart stays where its momentum keeps it (docs/algorithm.md, "Supports"). A rigid
+    /// motion changes no region's fit, and it puts the goal within its own extent of the rest
+    /// placement. Returns the translation's length and the turn's angle (rad).
+    fn place(&self, goal: &mut [Vec3]) -> (f64, f64) {
+        if self.placing.is_empty() {
+            return (0.0, 0.0);
+        }
+        let pivot = centroid(goal, &self.placing);
+        // R = argmin Σ |R (g_i − pivot) − (x0_i − x0_pivot)|² over the orienting anchors.
+        let mut moment = [[0.0; 3]; 3];
+        for (&v, q) in self.orienting.iter().zip(&self.orienting_offsets) {
+            let a = sub(goal[v as usize], pivot);
+            for (row, &qr) in moment.iter_mut().zip(q) {
+                for (m, &ac) in row.iter_mut().zip(&a) {
+                    *m += qr * ac;
+                }
+            }
+        }
+        let turn = if self.orienting.is_empty() {
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        } else {
+            nearest_rotation(&moment)
+        };
+        for g in goal.iter_mut() {
+            *g = add(self.placing_rest, mat_vec(&turn, sub(*g, pivot)));
+        }
+        let cos = ((turn[0][0] + turn[1][1] + turn[2][2] - 1.0) / 2.0).clamp(-1.0, 1.0);
+        (norm(sub(self.placing_rest, pivot)), cos.acos())
     }
 
     /// Keeps this frame's tracking and report (the step succeeded).
@@ -387,6 +451,69 @@ impl Supports {
             + self.anchored.len() * size_of::<u32>()
             + self.held.len()
     }
+}
+
+/// Middle eigenvalue of Σ q qᵀ / Σ |q|² (offsets q from the pivot) for the orienting anchors
+/// to turn the heart: below it they lie on a line through the pivot and leave a turn about
+/// it free (in a plane they still fix the turn).
+const ORIENTING_SPREAD: f64 = 1e-6;
+
+/// The anchors that are not placing ones, if their rest offsets from the pivot span a plane.
+fn orienting_anchors(rest: &[Vec3], spec: &SupportSpec<'_>, pivot: Vec3) -> Vec<u32> {
+    if spec.placing.is_empty() {
+        return Vec::new();
+    }
+    let others: Vec<u32> = spec
+        .anchored
+        .iter()
+        .copied()
+        .filter(|v| !spec.placing.contains(v))
+        .collect();
+    let mut scatter = [[0.0; 3]; 3];
+    for &v in &others {
+        let q = sub(rest[v as usize], pivot);
+        for (row, &qr) in scatter.iter_mut().zip(&q) {
+            for (s, &qc) in row.iter_mut().zip(&q) {
+                *s += qr * qc;
+            }
+        }
+    }
+    let total = scatter[0][0] + scatter[1][1] + scatter[2][2];
+    if total > 0.0 && middle_eigenvalue(&scatter) > ORIENTING_SPREAD * total {
+        others
+    } else {
+        Vec::new()
+    }
+}
+
+/// The middle eigenvalue of a symmetric 3×3 matrix (closed form, Smith 1961).
+fn middle_eigenvalue(m: &Mat3) -> f64 {
+    let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+    let off = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
+    let p = ((m[0][0] - q).powi(2) + (m[1][1] - q).powi(2) + (m[2][2] - q).powi(2) + 2.0 * off) / 6.0;
+    if p <= 0.0 {
+        return q; // a multiple of the identity
+    }
+    let p = p.sqrt();
+    let b = std::array::from_fn::<_, 3, _>(|i| {
+        std::array::from_fn::<_, 3, _>(|j| (m[i][j] - if i == j { q } else { 0.0 }) / p)
+    });
+    let r = (det(&b) / 2.0).clamp(-1.0, 1.0);
+    let angle = r.acos() / 3.0;
+    let (largest, smallest) = (
+        q + 2.0 * p * angle.cos(),
+        q + 2.0 * p * (angle + 2.0 * std::f64::consts::PI / 3.0).cos(),
+    );
+    3.0 * q - largest - smallest
+}
+
+/// The mean of the listed points (the origin for none).
+fn centroid(points: &[Vec3], vertices: &[u32]) -> Vec3 {
+    let mut sum = [0.0; 3];
+    for &v in vertices {
+        sum = add(sum, points[v as usize]);
+    }
+    scale(sum, 1.0 / vertices.len().max(1) as f64)
 }
 
 /// g_v ← g_v + k (target − g_v) for each listed vertex and its (target, k), in order; the mean
@@ -485,6 +612,7 @@ mod tests {
             sliding_stiffness: &[1.0; 3],
             anchored: &[4],
             anchor_stiffness: 0.5,
+            placing: &[],
         };
         let mut s = Supports::new(&rest, &spec).unwrap();
         let mut goal = vec![
@@ -505,6 +633,82 @@ mod tests {
         assert!((r.max_sliding_correction - 0.7).abs() < 1e-15 && (r.max_anchor_correction - 1.0).abs() < 1e-15);
     }
 
+    /// The tent: the square's corners and the apex above them; 4 places, 0 to 3 orient.
+    fn placed_tent(orienting: &[u32]) -> (Vec<Vec3>, Supports) {
+        let (rest, _) = square();
+        let mut anchored = orienting.to_vec();
+        anchored.push(4);
+        let spec = SupportSpec {
+            surface: &[],
+            sliding: &[],
+            sliding_stiffness: &[],
+            anchored: &anchored,
+            anchor_stiffness: 0.0,
+            placing: &[4],
+        };
+        let s = Supports::new(&rest, &spec).unwrap();
+        (rest, s)
+    }
+
+    #[test]
+    fn placement_takes_a_rigidly_moved_goal_back_to_rest() {
+        let (rest, mut s) = placed_tent(&[0, 1, 2, 3]);
+        let (sin, cos) = 0.7f64.sin_cos();
+        let moved: Vec<Vec3> = rest
+            .iter()
+            .map(|p| [cos * p[0] - sin * p[2] + 3.0, p[1] - 2.0, sin * p[0] + cos * p[2] + 0.5])
+            .collect();
+        let mut goal = moved.clone();
+        s.apply(&mut goal, &Pool::new(1).unwrap());
+        for (g, x) in goal.iter().zip(&rest) {
+            assert!(norm(sub(*g, *x)) < 1e-14, "{g:?} vs {x:?}"); // round-off of coordinates ~4
+        }
+        assert!((s.pending.placement_angle - 0.7).abs() < 1e-14);
+    }
+
+    #[test]
+    fn placement_keeps_the_shape_and_turns_only_with_spread_anchors() {
+        // One orienting corner leaves a turn free: only the translation is made. Four corners
+        // (a plane off the apex) turn a deformed goal, keeping every distance (rigid).
+        let (rest, mut s) = placed_tent(&[0]);
+        let mut goal = rest.clone();
+        goal[0] = [0.3, -0.4, 0.2];
+        for g in goal.iter_mut() {
+            *g = add(*g, [1.0, 2.0, 3.0]);
+        }
+        let before = goal.clone();
+        s.apply(&mut goal, &Pool::new(1).unwrap());
+        assert_eq!(goal[4], rest[4]);
+        for (g, b) in goal.iter().zip(&before) {
+            assert!(norm(sub(sub(*b, *g), [1.0, 2.0, 3.0])) < 1e-15);
+        }
+        assert_eq!(s.pending.placement_angle, 0.0);
+        let (_, mut turned) = placed_tent(&[0, 1, 2, 3]);
+        let mut goal = before.clone();
+        turned.apply(&mut goal, &Pool::new(1).unwrap());
+        for i in 0..5 {
+            for j in 0..5 {
+                let (d, d0) = (norm(sub(goal[i], goal[j])), norm(sub(before[i], before[j])));
+                assert!((d - d0).abs() < 1e-14, "distance {i}-{j}: {d} vs {d0}");
+            }
+        }
+    }
+
+    #[test]
+    fn placing_vertices_must_be_anchored() {
+        let (rest, _) = square();
+        let spec = SupportSpec {
+            surface: &[],
+            sliding: &[],
+            sliding_stiffness: &[],
+            anchored: &[1],
+            anchor_stiffness: 1.0,
+            placing: &[4],
+        };
+        let e = Supports::new(&rest, &spec).err().unwrap().to_string();
+        assert!(e.contains("placing vertex 4 is not anchored"), "{e}");
+    }
+
     #[test]
     fn a_softer_pericardium_takes_part_of_the_way() {
         let (rest, tris) = square();
@@ -514,6 +718,7 @@ mod tests {
             sliding_stiffness: &[0.25],
             anchored: &[],
             anchor_stiffness: 1.0,
+            placing: &[],
         };
         let mut s = Supports::new(&rest, &spec).unwrap();
         let mut goal = rest.clone();
@@ -551,6 +756,7 @@ mod tests {
                     sliding_stiffness: &vec![k; sliding.len()],
                     anchored,
                     anchor_stiffness: 1.0,
+                    placing: &[],
                 },
             )
             .err()
@@ -568,6 +774,7 @@ mod tests {
             sliding_stiffness: &[1.0],
             anchored: &[],
             anchor_stiffness: 1.0,
+            placing: &[],
         };
         let e = Supports::new(&rest, &one_short).err().unwrap().to_string();
         assert!(e.contains("1 values, expected one per sliding vertex (2)"), "{e}");

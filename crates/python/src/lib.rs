@@ -255,7 +255,8 @@ impl Solver {
     }
 
     /// The pericardium (rest surface triangles (k, 3), sliding vertices, a stiffness per
-    /// sliding vertex) and anchors (vertices, stiffness); see docs/algorithm.md, "Supports".
+    /// sliding vertex), anchors (vertices, stiffness) and the anchors that place the heart;
+    /// see docs/algorithm.md, "Supports".
     fn set_supports(
         &mut self,
         surface: PyReadonlyArray2<i64>,
@@ -263,10 +264,12 @@ impl Solver {
         sliding_stiffness: PyReadonlyArray1<f64>,
         anchored: PyReadonlyArray1<i64>,
         anchor_stiffness: f64,
+        placing: PyReadonlyArray1<i64>,
     ) -> PyResult<()> {
         let surface = triangles(&surface)?;
         let sliding = indices("sliding", &sliding)?;
         let anchored = indices("anchored", &anchored)?;
+        let placing = indices("placing", &placing)?;
         let sliding_stiffness = sliding_stiffness.as_array().to_vec();
         let spec = SupportSpec {
             surface: &surface,
@@ -274,6 +277,7 @@ impl Solver {
             sliding_stiffness: &sliding_stiffness,
             anchored: &anchored,
             anchor_stiffness,
+            placing: &placing,
         };
         self.inner.set_supports(Some(&spec)).map_err(to_py)
     }
@@ -294,6 +298,8 @@ impl Solver {
         d.set_item("max_sliding_correction_mm", r.max_sliding_correction)?;
         d.set_item("mean_anchor_correction_mm", r.mean_anchor_correction)?;
         d.set_item("max_anchor_correction_mm", r.max_anchor_correction)?;
+        d.set_item("placement_mm", r.placement)?;
+        d.set_item("placement_deg", r.placement_angle.to_degrees())?;
         Ok(Some(d))
     }
 

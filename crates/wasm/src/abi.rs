@@ -303,10 +303,12 @@ pub unsafe extern "C" fn ck_heart_step(h: *mut Heart) -> i32 {
 
 /// The pericardium and anchors (docs/algorithm.md, "Supports"): `k` rest surface triangles
 /// (3k vertex indices), `ns` sliding vertices on them with a `stiffness` each, `na` anchored
-/// vertices with `anchor_stiffness` (per frame, in [0, 1]). Replaces any earlier supports.
+/// vertices with `anchor_stiffness` (per frame, in [0, 1]), `np` of them placing the heart.
+/// Replaces any earlier supports.
 ///
 /// # Safety
-/// `surface`, `sliding`, `stiffness` and `anchored` must point to 3k, ns, ns and na numbers.
+/// `surface`, `sliding`, `stiffness`, `anchored` and `placing` must point to 3k, ns, ns, na
+/// and np numbers.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn ck_heart_set_supports(
@@ -319,6 +321,8 @@ pub unsafe extern "C" fn ck_heart_set_supports(
     anchored: *const u32,
     na: u32,
     anchor_stiffness: f64,
+    placing: *const u32,
+    np: u32,
 ) -> i32 {
     status("ck_heart_set_supports", || {
         let heart = heart(h)?;
@@ -329,7 +333,8 @@ pub unsafe extern "C" fn ck_heart_set_supports(
         let sliding = slice("sliding", sliding, ns as usize)?;
         let stiffness = slice("stiffness", stiffness, ns as usize)?;
         let anchored = slice("anchored", anchored, na as usize)?;
-        heart.set_supports(&tris, sliding, stiffness, anchored, anchor_stiffness)
+        let placing = slice("placing", placing, np as usize)?;
+        heart.set_supports(&tris, sliding, stiffness, anchored, anchor_stiffness, placing)
     })
 }
 

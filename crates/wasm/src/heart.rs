@@ -27,6 +27,7 @@ struct OwnedSupports {
     sliding_stiffness: Vec<f64>,
     anchored: Vec<u32>,
     anchor_stiffness: f64,
+    placing: Vec<u32>,
 }
 
 impl OwnedSupports {
@@ -37,6 +38,7 @@ impl OwnedSupports {
             sliding_stiffness: &self.sliding_stiffness,
             anchored: &self.anchored,
             anchor_stiffness: self.anchor_stiffness,
+            placing: &self.placing,
         }
     }
 }
@@ -193,8 +195,8 @@ impl Heart {
     }
 
     /// The pericardium (rest surface triangles, sliding vertices, a stiffness per sliding
-    /// vertex) and anchors (vertices, stiffness), as `cardiokin.supports.Supports`; checked by
-    /// the core.
+    /// vertex), anchors (vertices, stiffness) and the anchors that place the heart, as
+    /// `cardiokin.supports.Supports`; checked by the core.
     pub fn set_supports(
         &mut self,
         surface: &[[u32; 3]],
@@ -202,6 +204,7 @@ impl Heart {
         sliding_stiffness: &[f64],
         anchored: &[u32],
         anchor_stiffness: f64,
+        placing: &[u32],
     ) -> Result<(), String> {
         let owned = OwnedSupports {
             surface: surface.to_vec(),
@@ -209,6 +212,7 @@ impl Heart {
             sliding_stiffness: sliding_stiffness.to_vec(),
             anchored: anchored.to_vec(),
             anchor_stiffness,
+            placing: placing.to_vec(),
         };
         self.solver
             .set_supports(Some(&owned.spec()))

@@ -311,6 +311,8 @@ fn supports_hold_the_heart_and_survive_a_weight_switch() {
             anchored.as_ptr(),
             1,
             1.0,
+            anchored.as_ptr(), // the anchor also places the cube
+            1,
         )
     };
     assert_eq!(set(2.0), 1);

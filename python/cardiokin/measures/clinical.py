@@ -8,7 +8,8 @@ docs/clinical-measures.md.
 
 - TAPSE (tricuspid annular plane systolic excursion): the largest displacement of the
   tricuspid ring's centroid towards the RV apex, along the rest direction from the ring's
-  centroid to the RV apex (the RV endocardial vertex farthest from it), after the RV's
+  centroid to the RV apex (the RV endocardial vertex lowest along the LV long axis, from
+  the apex towards the base), after the RV's
   ED. The ring is vertex group "tricuspid_ring", else the RV endocardium's largest valve
   loop (`cardiokin.landmarks.tricuspid_ring`).
 - Apex displacement: the largest distance of the LV epicardial apex (group "lv_apex") from
@@ -58,7 +59,10 @@ class ClinicalMeasures:
             x = model.points
             centre = x[self.tricuspid].mean(axis=0)
             candidates = np.unique(rv)
-            apex = candidates[np.argmax(np.linalg.norm(x[candidates] - centre, axis=1))]
+            # The RV apex is the RV endocardium's lowest point along the LV long axis (the
+            # apex of the apical four-chamber view TAPSE is read in), not the point farthest
+            # from the ring: on a real RV that is the outflow tract, across the axis.
+            apex = candidates[np.argmin(x[candidates] @ lv.axis)]
             self.rv_direction = (x[apex] - centre) / np.linalg.norm(x[apex] - centre)
 
     def tricuspid_advance_mm(self, x: FloatArray) -> float:

@@ -149,13 +149,15 @@ def _chamber_arrays(model: Model, arrays: dict[str, np.ndarray]) -> dict[str, An
 def _boundary_arrays(model: Model, supports: Supports | None,
                      arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     """The supports' arrays (the pericardial triangles, the sliding vertices and their
-    stiffness, the anchored vertices) and the anchors' stiffness; {"pericardium": false}
+    stiffness, the anchored vertices and those that place the heart) and the anchors'
+    stiffness; {"pericardium": false}
     where the heart floats."""
     if supports is None:
         return {"pericardium": False}
     supports.validate_for(model)
     names = {"surface": "pericardium_triangles", "sliding": "sliding_vertices",
-             "stiffness": "sliding_stiffness", "anchored": "anchored_vertices"}
+             "stiffness": "sliding_stiffness", "anchored": "anchored_vertices",
+             "placing": "placing_vertices"}
     for field, name in names.items():
         arrays[name] = np.asarray(getattr(supports, field))
     return {"pericardium": True, **names, "anchor_stiffness": supports.anchor_stiffness,

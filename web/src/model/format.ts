@@ -32,6 +32,8 @@ export interface Supports {
   stiffness: Float64Array;
   anchored: Uint32Array;
   anchorStiffness: number;
+  /** Anchored vertices whose centroid places the heart (empty: its centre of mass does). */
+  placing: Uint32Array;
 }
 
 export interface HeartModel {
@@ -193,6 +195,7 @@ export function parseModel(meta: unknown, bin: ArrayBuffer): HeartModel {
     supports = {
       surface: indices("surface", 3), sliding, stiffness, anchored: indices("anchored", 1),
       anchorStiffness: num(held, "anchor_stiffness", "boundary"),
+      placing: "placing" in held ? indices("placing", 1) : new Uint32Array(0),
     };
   }
   return {

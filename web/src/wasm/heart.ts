@@ -23,7 +23,7 @@ interface Exports {
   ck_heart_set_precision(h: Ptr, precision: number): number;
   ck_heart_precision(h: Ptr): number;
   ck_heart_set_supports(h: Ptr, surface: Ptr, k: number, sliding: Ptr, ns: number, stiffness: Ptr,
-                        anchored: Ptr, na: number, anchorStiffness: number): number;
+                        anchored: Ptr, na: number, anchorStiffness: number, placing: Ptr, np: number): number;
   ck_heart_clear_supports(h: Ptr): number;
   ck_heart_step(h: Ptr): number;
   ck_heart_time(h: Ptr): number;
@@ -200,9 +200,10 @@ export class WasmHeart {
       this.mod.check(this.ex.ck_heart_clear_supports(this.handle), "clear supports");
       return;
     }
-    const status = this.mod.withArrays([s.surface, s.sliding, s.stiffness, s.anchored],
-      ([surface, sliding, stiffness, anchored]) => this.ex.ck_heart_set_supports(this.handle, surface,
-        s.surface.length / 3, sliding, s.sliding.length, stiffness, anchored, s.anchored.length, s.anchorStiffness));
+    const status = this.mod.withArrays([s.surface, s.sliding, s.stiffness, s.anchored, s.placing],
+      ([surface, sliding, stiffness, anchored, placing]) => this.ex.ck_heart_set_supports(this.handle, surface,
+        s.surface.length / 3, sliding, s.sliding.length, stiffness, anchored, s.anchored.length, s.anchorStiffness,
+        placing, s.placing.length));
     this.mod.check(status, "supports");
   }
 

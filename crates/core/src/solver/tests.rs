@@ -419,6 +419,7 @@ fn supports_hold_under_extreme_forces_and_restart_tracking_on_a_new_state() {
         sliding_stiffness: &vec![1.0; bottom.len()],
         anchored: &[top],
         anchor_stiffness: 1.0,
+        placing: &[top],
     };
     s.set_supports(Some(&spec)).unwrap();
     let forces: Vec<Vec3> = (0..n)
