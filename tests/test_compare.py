@@ -21,6 +21,8 @@ from cardiokin.cli import main
 from cardiokin.curves import ContractionCurve
 from cardiokin.errors import InputError, SimulationError
 from cardiokin.experiments.compare import (
+    DENSITY,
+    FIBER_CASES,
     CompareConfig,
     build_model,
     coarser,
@@ -32,20 +34,23 @@ from cardiokin.experiments.compare_kinematic import (
     KinematicConfig,
     curve_differences,
     peak_shape,
-    search_max_contraction,
 )
 from cardiokin.experiments.compare_physics import (
     PhysicsBeat,
     PhysicsConfig,
     rigid_constraints,
 )
+from cardiokin.experiments.compare_search import search_max_contraction, search_scenario
 from cardiokin.figures.compare import ShapePair, plot_contracted_shapes
 from cardiokin.measures.cylinder import cylinder_measures
 from cardiokin.model import Model
 from cardiokin.simulation import Simulation
+from cardiokin.sweep import ClusterSettings
 
 COARSE = (3, 16, 5)
 QUICK = KinematicConfig(dt=0.05)
+#: The A^mc search's candidates run on a local Dask cluster of two workers, one core each.
+CLUSTER = ClusterSettings(workers=2, threads_per_run=1)
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
@@ -63,10 +68,18 @@ def is_png(path: Path) -> bool:
 # -- the command end to end (physics solver included) --------------------------------------
 
 @pytest.fixture(scope="module")
-def compared(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+def cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The model cache of the search's runs (kept out of the user's cache)."""
+    return tmp_path_factory.mktemp("model-cache")
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory: pytest.TempPathFactory, cache: Path
+             ) -> tuple[Path, dict[str, Any]]:
     out = tmp_path_factory.mktemp("compare")
     code, stdout, stderr = run_cli(["compare", "--fibers", "paper", "--resolution", "coarse",
                                     "--dt", "0.125", "--max-contraction", "0.3", "0.5",
+                                    "--workers", "2", "--cache", str(cache),
                                     "--out", str(out), "--quiet"])
     assert code == 0, stderr
     return out, json.loads(stdout)
@@ -180,11 +193,21 @@ def test_curve_differences_ignore_scale_and_offset() -> None:
     assert curve_differences(shape, flat)["S_ext"] == {"max": None, "rms": None}
 
 
-def test_search_recovers_the_max_contraction_that_made_the_target() -> None:
+def search(case: str, config: KinematicConfig, target: dict[str, float], folder: Path,
+           cache: Path, grid: tuple[float, ...] = SEARCH_GRID) -> Any:
+    """The A^mc search of `case` on the coarse cylinder, its runs on CLUSTER."""
+    scenario = search_scenario(*FIBER_CASES[case], COARSE, DENSITY, config,
+                               ContractionCurve.paper_fig5a())
+    return search_max_contraction(scenario, build_model(case, COARSE), target, folder, grid,
+                                  CLUSTER, cache)
+
+
+def test_search_recovers_the_max_contraction_that_made_the_target(tmp_path: Path,
+                                                                  cache: Path) -> None:
     model = build_model("paper", COARSE)
     curve = ContractionCurve.paper_fig5a()
     target = cylinder_measures(peak_shape(model, QUICK, 0.35, curve), model)
-    found = search_max_contraction(model, QUICK, curve, target)
+    found = search("paper", QUICK, target, tmp_path / "search", cache)
     # The kinematic solver is deterministic, so the grid point 0.35 hits the volume exactly.
     assert found.max_contraction == 0.35 and found.metric == "V"
     assert cylinder_measures(found.positions, model)["V"] == pytest.approx(target["V"],
@@ -194,21 +217,24 @@ def test_search_recovers_the_max_contraction_that_made_the_target() -> None:
     assert all(b < a for a, b in zip(volumes, volumes[1:], strict=False))  # more = emptier
 
     # Past the smallest volume the cavity turns inside out; a target volume met again there
-    # still picks the falling branch.
+    # still picks the falling branch. The same folder: every candidate is a finished run.
     volumes = [t["V"] for t in found.tried]
     turn = int(np.argmin(volumes))
     assert 0 < turn < len(volumes) - 1
-    again = search_max_contraction(model, QUICK, curve, {**target, "V": volumes[turn + 1]})
+    again = search("paper", QUICK, {**target, "V": volumes[turn + 1]}, tmp_path / "search",
+                   cache)
     assert again.max_contraction <= SEARCH_GRID[turn]
+    assert set(again.statuses) == {"skipped-cached"} and again.tried == found.tried
 
 
-def test_search_uses_wall_and_length_where_the_volume_cannot_choose() -> None:
+def test_search_uses_wall_and_length_where_the_volume_cannot_choose(tmp_path: Path,
+                                                                    cache: Path) -> None:
     # Axial fibres shorten and widen the cavity at constant volume (r^2 L is kept).
     model = build_model("helix90", COARSE)
     curve = ContractionCurve.paper_fig5a()
     grid, settled = (0.2, 0.3, 0.4), KinematicConfig(dt=0.01)  # 75 frames: homogeneous
     target = cylinder_measures(peak_shape(model, settled, 0.3, curve), model)
-    found = search_max_contraction(model, settled, curve, target, grid)
+    found = search("helix90", settled, target, tmp_path, cache, grid)
     assert np.ptp([t["V"] for t in found.tried]) < 1e-3 * target["V"]
     assert found.metric == "W+L" and found.max_contraction == 0.3
 
@@ -225,11 +251,11 @@ def _kinematic_stand_in(model: Model, activations: np.ndarray, config: PhysicsCo
                        solve_seconds=[1e-3])
 
 
-def test_a_failed_case_keeps_the_finished_ones(tmp_path: Path) -> None:
+def test_a_failed_case_keeps_the_finished_ones(tmp_path: Path, cache: Path) -> None:
     config = CompareConfig(cases=("paper", "helix0"), max_contractions=(0.4,),
                            resolution="coarse", kinematic=KinematicConfig(dt=0.125),
-                           timing=False)
-    summary = run_compare(config, tmp_path, physics=_kinematic_stand_in)
+                           timing=False, cluster=CLUSTER)
+    summary = run_compare(config, tmp_path, physics=_kinematic_stand_in, cache_dir=cache)
     assert list(summary["cases"]) == ["paper"]
     assert "stand-in failure" in summary["failures"]["helix0"]
     assert json.loads((tmp_path / "summary.json").read_text())["cases"].keys() == {"paper"}

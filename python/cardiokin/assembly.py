@@ -85,8 +85,11 @@ def _geometry(s: Scenario) -> Model:
     if m.builtin == "lv-cylinder":
         from cardiokin.geometry import lv_cylinder
 
-        return lv_cylinder(helix_endo=s.fibers.helix_endo, helix_epi=s.fibers.helix_epi,
-                           transverse=s.fibers.transverse)
+        try:
+            return lv_cylinder(helix_endo=s.fibers.helix_endo, helix_epi=s.fibers.helix_epi,
+                               transverse=s.fibers.transverse, **m.cylinder)
+        except InputError as exc:  # the sizes of [model.cylinder] break the grid's rules
+            raise InputError(f"model.cylinder: {exc}") from None
     if m.builtin == "lv-ellipsoid":
         from cardiokin.geometry.ellipsoids import lv_ellipsoid
 
@@ -170,11 +173,13 @@ def _label_timing(model: Model, s: Scenario) -> tuple[Timing, dict[str, Any], np
     """The timing of the labels and the activation: curves, exclusions, delays."""
     timing = default_timing(s.timing.cycle)
     curves = dict(timing.curves)
-    for name, path in s.timing.curves.items():
-        curves[_label_id(model, name, "timing.curves")] = ContractionCurve.from_csv(path)
+    for name, given in s.timing.curves.items():
+        curves[_label_id(model, name, "timing.curves")] = scenario_curve(given)
+    default = (timing.default_curve if s.timing.default_curve is None
+               else scenario_curve(s.timing.default_curve))
     excluded = tuple(_label_id(model, name, "timing.excluded") for name in s.timing.excluded
                      if name in model.label_names.values())
-    timing = Timing(timing.cycle, curves, timing.default_curve, excluded, timing.t0, timing.t1,
+    timing = Timing(timing.cycle, curves, default, excluded, timing.t0, timing.t1,
                     timing.t2, timing.t3, timing.onsets, timing.default_onset)
     a = s.activation
     if a.method == "none":
@@ -186,6 +191,13 @@ def _label_timing(model: Model, s: Scenario) -> tuple[Timing, dict[str, Any], np
         tau = default_activation(model, av_delay=a.av_delay_s,
                                  myocardial_velocity=1e3 * a.conduction_velocity_m_s)
     return timing, timing.simulation_kwargs(model, tau), tau
+
+
+def scenario_curve(given: Path | dict[str, Any]) -> ContractionCurve:
+    """A scenario's curve: its CSV file, or its inline table of knots."""
+    if isinstance(given, Path):
+        return ContractionCurve.from_csv(given)
+    return ContractionCurve.from_dict(given)
 
 
 def _onsets(model: Model, timing: Timing) -> np.ndarray:

@@ -11,6 +11,8 @@ Example::
     [model]
     builtin = "four-chamber"      # or "anatomical" (a real heart), or: file = "heart.vtu"
     resolution = "B"
+    # builtin = "lv-cylinder" takes its size in [model.cylinder]: vertex counts radial,
+    # circumferential, axial; inner_diameter, wall_thickness, length (mm); density (g/mm³)
 
     [fibers]
     method = "rule"               # rule | strokes | file | model | circumferential
@@ -19,6 +21,8 @@ Example::
 
     [timing]
     cycle = 1.1                   # s; per-label curves: [timing.curves] LV = "lv.csv"
+    # a curve is a CSV file or inline knots: { phases = [...], values = [...], kind = "linear" }
+    # default_curve = "c.csv"     # the curve of the labels without their own (the cylinder's)
     follow_curve = true           # lead the curves by the lag, ES on the curve's peak
 
     start = "cycle"               # t = 0: the cycle's start; "end-diastole": the
@@ -49,6 +53,7 @@ Example::
 
     [output]
     dir = "out/run"
+    end_shape = false             # true: end_shape.vtu, the model at the end of the run
 """
 
 from __future__ import annotations
@@ -62,6 +67,7 @@ from typing import Any
 from cardiokin import limits
 from cardiokin.checks import path as checked_path
 from cardiokin.checks import real, show, whole
+from cardiokin.curves import ContractionCurve
 from cardiokin.documents import read_document
 from cardiokin.errors import InputError
 from cardiokin.labels import HEART_LABEL_NAMES
@@ -85,6 +91,12 @@ VENTRICLES = ("LV", "RV")
 #: (anterior); the apical third.
 RV_REGIONS = ("inflow", "apex", "outflow")
 N_AHA_SEGMENTS = 17
+#: [model.cylinder] of the built-in lv-cylinder (cardiokin.geometry.lv_cylinder's arguments,
+#: whose defaults apply): vertex counts, and lengths (mm) and density (g/mm³).
+CYLINDER_COUNTS = ("radial", "circumferential", "axial")
+CYLINDER_SIZES = ("inner_diameter", "wall_thickness", "length", "density")
+#: The keys of an inline curve (cardiokin.curves.ContractionCurve.to_dict).
+CURVE_TABLE_KEYS = ("phases", "values", "kind")
 
 
 @dataclass
@@ -97,6 +109,9 @@ class ModelSpec:
     #: Give every vertex and tet this heart label (a file without labels, e.g. one atrium).
     label: str | None = None
     options: dict[str, Any] = field(default_factory=dict)
+    #: The built-in lv-cylinder's size (CYLINDER_COUNTS, CYLINDER_SIZES); unset keys keep
+    #: cardiokin.geometry.lv_cylinder's defaults.
+    cylinder: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -112,8 +127,12 @@ class FiberSpec:
 @dataclass
 class TimingSpec:
     cycle: float = 1.1
-    #: label name → CSV file of (phase or time, value), replacing that label's default curve.
-    curves: dict[str, Path] = field(default_factory=dict)
+    #: label name → its curve, replacing that label's default one: a CSV file of (phase or
+    #: time, value) or an inline table {phases, values, kind} (ContractionCurve.to_dict).
+    curves: dict[str, Path | dict[str, Any]] = field(default_factory=dict)
+    #: The curve of every label without its own (an unlabelled model such as the
+    #: lv-cylinder), as a CSV file or an inline table; None: the ventricular curve.
+    default_curve: Path | dict[str, Any] | None = None
     excluded: list[str] = field(default_factory=lambda: ["excluded"])
     #: Run the curves earlier by the lag of the previous beat, so the ES falls on the
     #: curve's peak (cardiokin.experiments.beats; docs/lag.md).
@@ -184,6 +203,8 @@ class OutputSpec:
     frames: bool = True
     every: int = 1
     figures: bool = True
+    #: end_shape.vtu: the model at the end of the run (positions, displacement, fibres).
+    end_shape: bool = False
 
 
 @dataclass
@@ -266,6 +287,8 @@ def _no_unknown(where: str, raw: dict[str, Any], allowed: Any) -> None:
 
 def _coerce(key: str, value: Any, default: Any, base: Path) -> Any:
     """The value in the default's type (paths resolved against `base`)."""
+    if key == "timing.default_curve":
+        return _curve_value(key, value, base)
     if isinstance(default, bool) or key in OPTIONAL_BOOLS:
         if not isinstance(value, bool):
             raise InputError(f"{key} must be true or false, got {value!r}")
@@ -285,8 +308,10 @@ def _coerce(key: str, value: Any, default: Any, base: Path) -> Any:
     if isinstance(default, dict):
         if not isinstance(value, dict):
             raise InputError(f"{key} must be a table, got {type(value).__name__}")
-        if key in ("model.surfaces", "timing.curves"):
+        if key == "model.surfaces":
             return {name: _coerce(f"{key}.{name}", v, Path(), base) for name, v in value.items()}
+        if key == "timing.curves":
+            return {name: _curve_value(f"{key}.{name}", v, base) for name, v in value.items()}
         return dict(value)
     if isinstance(default, tuple):
         if not (isinstance(value, list) and len(value) == len(default)
@@ -300,6 +325,22 @@ def _coerce(key: str, value: Any, default: Any, base: Path) -> Any:
     if not isinstance(value, str):
         raise InputError(f"{key} must be a string, got {value!r}")
     return value
+
+
+def _curve_value(key: str, value: Any, base: Path) -> Path | dict[str, Any]:
+    """A curve: a CSV path (resolved against `base`) or an inline table of knots, checked
+    by building it."""
+    if isinstance(value, str):
+        return _path(base, checked_path(key, value))
+    if not isinstance(value, dict):
+        raise InputError(f"{key} must be a CSV path or a table {{phases = [...], values = "
+                         f"[...], kind = \"linear\" | \"smooth\"}}, got {show(value)}")
+    _no_unknown(key, value, CURVE_TABLE_KEYS)
+    try:
+        ContractionCurve.from_dict(value)
+    except InputError as exc:
+        raise InputError(f"{key}: {exc}") from None
+    return dict(value)
 
 
 def _path(base: Path, value: Path) -> Path:
@@ -324,6 +365,7 @@ def _check(s: Scenario) -> None:
         _one_of("model.label", m.label, tuple(HEART_LABEL_NAMES.values()))
     if "scale" in m.options:
         raise InputError("model.options.scale: give the scale as model.scale")
+    _check_cylinder(m)
     _one_of("fibers.method", s.fibers.method, FIBER_METHODS)
     if s.fibers.method == "strokes" and s.fibers.strokes is None:
         raise InputError("fibers.method = 'strokes' needs fibers.strokes = PATH")
@@ -370,6 +412,23 @@ def _check_numbers(s: Scenario) -> None:
         real(f"boundary.{key}", getattr(s.boundary, key), 0.0, 1.0, "in [0, 1] (per frame)")
 
 
+def _check_cylinder(m: ModelSpec) -> None:
+    """[model.cylinder]: only with the lv-cylinder; known keys; whole vertex counts and
+    positive sizes (the geometry checks the counts' own rules when it builds the mesh)."""
+    if not m.cylinder:
+        return
+    if m.builtin != "lv-cylinder":
+        raise InputError(f"model.cylinder sizes the built-in lv-cylinder; this model is "
+                         f"{m.builtin or m.file or 'a set of surfaces'}")
+    _no_unknown("model.cylinder", m.cylinder, CYLINDER_COUNTS + CYLINDER_SIZES)
+    for key, value in m.cylinder.items():
+        where = f"model.cylinder.{key}"
+        if key in CYLINDER_COUNTS:
+            m.cylinder[key] = whole(where, value, 2, allowed="a whole number of vertices >= 2")
+        else:
+            m.cylinder[key] = _positive(where, value)
+
+
 def _check_contraction(c: ContractionSpec, cycle: float) -> None:
     """Known region keys; A^mc in [0, 1) like solver.max_contraction; times within a cycle."""
     segments = tuple(str(k) for k in range(1, N_AHA_SEGMENTS + 1))
@@ -397,4 +456,6 @@ def _positive(key: str, value: float) -> float:
 
 def _input_paths(s: Scenario) -> list[Path]:
     paths = [p for p in (s.model.file, s.fibers.strokes, s.fibers.file, s.activation.file) if p]
-    return paths + list(s.model.surfaces.values()) + list(s.timing.curves.values())
+    curves = [*s.timing.curves.values(), s.timing.default_curve]
+    return (paths + list(s.model.surfaces.values())
+            + [c for c in curves if isinstance(c, Path)])

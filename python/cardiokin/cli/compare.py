@@ -9,12 +9,14 @@ from typing import Any
 
 from cardiokin.cli._common import (
     ProgressBars,
+    cache_folder,
     max_contraction,
     out_folder,
     positive_float,
     print_json,
     thread_count,
 )
+from cardiokin.cli.sweep import add_cluster_arguments, cluster_settings
 from cardiokin.experiments.compare import FIBER_CASES, RESOLUTIONS, CompareConfig, run_compare
 from cardiokin.experiments.compare_kinematic import KinematicConfig
 from cardiokin.experiments.compare_physics import (
@@ -31,7 +33,9 @@ HELP = ("compare the kinematic solver with the physics-based one on the simplifi
 def add_parser(sub: Any, name: str) -> None:
     p = sub.add_parser(name, help=HELP, description=HELP + ". Writes timeseries.csv, "
                        "summary.json, timing.md, fig6_shapes.png and per fibre case the "
-                       "Fig. 5 charts, shapes.png, fitted_curve.csv and case.json into --out.")
+                       "Fig. 5 charts, shapes.png, fitted_curve.csv, case.json and the A^mc "
+                       "search (a sweep: search/results.csv, search/runs/<hash>/; a rerun "
+                       "skips its finished runs) into --out.")
     p.add_argument("--fibers", nargs="+", choices=list(FIBER_CASES), default=list(FIBER_CASES),
                    metavar="CASE", help="fibre cases: paper (+60° to -60° helix), helix0, "
                    "helix90, helix-60 (constant angles); default all four")
@@ -54,7 +58,10 @@ def add_parser(sub: Any, name: str) -> None:
     p.add_argument("--no-timing", action="store_true",
                    help="skip the coarser-mesh timing run (Table 1)")
     p.add_argument("--threads", type=thread_count, default=0,
-                   help="kinematic solver threads (0: all cores)")
+                   help="kinematic solver threads of the Fig. 5 beats (0: all cores); the "
+                   "A^mc search runs on Dask: --workers, --scheduler, --threads-per-run")
+    add_cluster_arguments(p)
+    p.add_argument("--cache", metavar="DIR", help="model cache folder (the search's runs)")
     p.add_argument("--out", default="out/compare", metavar="DIR",
                    help="output folder (default out/compare)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -66,8 +73,10 @@ def run(args: argparse.Namespace) -> int:
         resolution=args.resolution, timing=not args.no_timing,
         kinematic=KinematicConfig(dt=args.dt, threads=args.threads),
         physics=PhysicsConfig(young_kpa=args.young, t_max_kpa=args.t_max,
-                              length_dependent=not args.no_length_dependence))
-    summary = run_compare(config, out_folder(args), progress=ProgressBars(args.quiet))
+                              length_dependent=not args.no_length_dependence),
+        cluster=cluster_settings(args))
+    summary = run_compare(config, out_folder(args), progress=ProgressBars(args.quiet),
+                          cache_dir=cache_folder(args))
     print_json(summary)
     for case, message in summary["failures"].items():
         print(f"cardiokin compare: case {case} failed: {message}", file=sys.stderr)

@@ -4,8 +4,10 @@
 Per fibre case: a physics beat over the Fig. 5A activation curve; kinematic beats with the
 same-shaped contraction curve for each A^mc (Fig. 5 B–E); kinematic beats with a curve
 shaped like the physics wall thickness (Fig. 5 F–J); the A^mc of the grid 0.05 … 0.95 whose
-contracted volume is closest to the physics one (Fig. 6). Then ms per frame of both solvers
-on this mesh and on one with half the elements around and along (Table 1). Every case's
+contracted volume is closest to the physics one (Fig. 6), each candidate a run of the sweep
+engine in <case>/search/ (`compare_search`; a rerun skips the finished ones). Then ms per
+frame of both solvers on this mesh and on one with half the elements around and along
+(Table 1). Every case's
 outputs, the time series and summary.json are rewritten as soon as the case finishes.
 """
 
@@ -32,7 +34,6 @@ from cardiokin.experiments.compare_kinematic import (
     SearchResult,
     curve_differences,
     kinematic_beat,
-    search_max_contraction,
 )
 from cardiokin.experiments.compare_physics import (
     PhysicsBeat,
@@ -40,6 +41,7 @@ from cardiokin.experiments.compare_physics import (
     physics_beat,
     rigid_constraints,
 )
+from cardiokin.experiments.compare_search import search_max_contraction, search_scenario
 from cardiokin.figures.compare import ShapePair, plot_comparison, plot_contracted_shapes
 from cardiokin.geometry import lv_cylinder
 from cardiokin.io.atomic import write_csv, write_json, write_text
@@ -47,6 +49,7 @@ from cardiokin.limits import MAX_PHYSICS_FRAMES
 from cardiokin.measures.cylinder import cylinder_measures
 from cardiokin.model import Model
 from cardiokin.simulation import check_parameters
+from cardiokin.sweep import ClusterSettings
 
 #: Fibre cases of Fig. 6: (helix angle at the endocardium, at the epicardium), degrees.
 FIBER_CASES: dict[str, tuple[float, float]] = {
@@ -56,6 +59,8 @@ FIBER_CASES: dict[str, tuple[float, float]] = {
 RESOLUTIONS: dict[str, tuple[int, int, int]] = {"paper": (4, 30, 10), "coarse": (3, 16, 5)}
 #: The paper's relative density 1.1 (g/mm³); it does not change either solver's shapes.
 DENSITY = 1.1e-3
+#: Each case's A^mc search (a sweep: results table, runs/<hash>/) under <out>/<case>/.
+SEARCH_FOLDER = "search"
 TIMESERIES_HEADER = ("case", "solver", "curve", "max_contraction", "time_s", "input",
                      "W_mm", "L_mm", "V_mm3", "S_ext_deg")
 
@@ -72,6 +77,8 @@ class CompareConfig:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     grid: Sequence[float] = SEARCH_GRID
     timing: bool = True
+    #: Where the A^mc search's candidates run (cardiokin.sweep).
+    cluster: ClusterSettings = field(default_factory=ClusterSettings)
 
 
 def coarser(resolution: tuple[int, int, int]) -> tuple[int, int, int]:
@@ -98,6 +105,9 @@ def check_config(config: CompareConfig) -> tuple[int, int, int]:
                          f"{config.resolution!r}")
     if not config.max_contractions or not config.grid:
         raise InputError("max_contractions and the A^mc grid must not be empty")
+    if len(set(config.grid)) != len(config.grid):
+        raise InputError(f"the A^mc grid repeats a value: {list(config.grid)}")
+    config.cluster.check()
     k = config.kinematic
     for amc in (*config.max_contractions, *config.grid):
         check_parameters(amc, k.cycle, k.dt, k.stiffness_iterations, k.damping)
@@ -121,9 +131,11 @@ class CaseResult:
     shapes: ShapePair
 
 
-def run_case(case: str, model: Model, config: CompareConfig, out: Path,
-             physics: PhysicsSolver, progress: Progress | None) -> CaseResult:
+def run_case(case: str, resolution: tuple[int, int, int], config: CompareConfig, out: Path,
+             physics: PhysicsSolver, progress: Progress | None,
+             cache_dir: Path | None = None) -> CaseResult:
     """Both solvers on one fibre case; writes the case's folder and returns its results."""
+    model = build_model(case, resolution)
     k = config.kinematic
     curve = ContractionCurve.paper_fig5a()
     times, activation = frame_activation(k)
@@ -136,8 +148,10 @@ def run_case(case: str, model: Model, config: CompareConfig, out: Path,
     refit = _beats(model, config, fitted, _task(progress, case, "kinematic, fitted curve"))
     peak = round(PEAK_PHASE * frames)
     phys_peak = {m: float(phys[m][peak]) for m in MEASURES}
-    search = search_max_contraction(model, k, curve, phys_peak, config.grid,
-                                    _task(progress, case, "A^mc search"))
+    search = search_max_contraction(
+        search_scenario(*FIBER_CASES[case], resolution, DENSITY, k, curve), model, phys_peak,
+        out / case / SEARCH_FOLDER, config.grid, config.cluster, cache_dir,
+        _task(progress, case, "A^mc search"))
     rows = _rows(case, times, activation, phys, fitted, same, refit)
     case_dir = out / case
     case_dir.mkdir(parents=True, exist_ok=True)
@@ -166,6 +180,7 @@ def _case_summary(case: str, search: SearchResult, phys: dict[str, FloatArray], 
         "rest": {m: float(phys[m][0]) for m in MEASURES},
         "search_metric": search.metric,
         "search": search.tried,
+        "search_folder": f"{case}/{SEARCH_FOLDER}",
         "physics_solver": {"t_max_kpa": pbeat.t_max_kpa,
                            "frames_solved": len(pbeat.solve_seconds),
                            "newton_iterations": int(sum(pbeat.newton_iterations)),
@@ -235,8 +250,10 @@ def _case_figures(case: str, case_dir: Path, times: FloatArray, activation: Floa
 
 
 def run_compare(config: CompareConfig, out_dir: str | Path, progress: Progress | None = None,
-                physics: PhysicsSolver = physics_beat) -> dict[str, Any]:
-    """Runs every fibre case and the timing, writes the outputs under `out_dir`."""
+                physics: PhysicsSolver = physics_beat,
+                cache_dir: Path | None = None) -> dict[str, Any]:
+    """Runs every fibre case and the timing, writes the outputs under `out_dir` (`cache_dir`:
+    the model cache of the A^mc search's runs)."""
     resolution = check_config(config)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -255,8 +272,7 @@ def run_compare(config: CompareConfig, out_dir: str | Path, progress: Progress |
     results: dict[str, CaseResult] = {}
     for case in config.cases:
         try:
-            result = run_case(case, build_model(case, resolution), config, out, physics,
-                              progress)
+            result = run_case(case, resolution, config, out, physics, progress, cache_dir)
         except CardiokinError as exc:
             summary["failures"][case] = str(exc)
             write_json(out / "summary.json", summary)

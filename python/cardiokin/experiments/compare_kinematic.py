@@ -1,10 +1,11 @@
-"""The kinematic side of `cardiokin compare`: beats of the LV cylinder, the A^mc search of
-Fig. 6, and the distances between normalized measure curves used by Fig. 5."""
+"""The kinematic side of `cardiokin compare`: beats of the LV cylinder, the choice of the
+A^mc search of Fig. 6 (its runs: `compare_search`), and the distances between normalized
+measure curves used by Fig. 5."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -75,7 +76,9 @@ def _measure(model: Model, name: str) -> Callable[[FloatArray], float]:
 
 def peak_shape(model: Model, config: KinematicConfig, max_contraction: float,
                curve: ContractionCurve) -> FloatArray:
-    """Positions (mm) at the end of full activation (only the frames up to it are run)."""
+    """Positions (mm) at the end of full activation (only the frames up to it are run), in
+    this process: one candidate of the search, which runs them on the sweep engine
+    (`cardiokin.experiments.compare_search`)."""
     sim = simulation(model, config, max_contraction, curve)
     sim.run(PEAK_PHASE)
     return sim.positions.copy()
@@ -89,32 +92,27 @@ FLAT_VOLUME = 0.01
 @dataclass
 class SearchResult:
     max_contraction: float
+    #: The chosen candidate's contracted shape (mm).
     positions: FloatArray
     #: {"max_contraction", "W", "L", "V", "S_ext"} per grid value.
     tried: list[dict[str, float]]
     #: "V" (the paper's closeness) or "W+L" where the volume does not change.
     metric: str
+    #: Each candidate's run status in the sweep (ok | skipped-cached), in grid order.
+    statuses: list[str] = field(default_factory=list)
 
 
-def search_max_contraction(model: Model, config: KinematicConfig, curve: ContractionCurve,
-                           target: dict[str, float], grid: Sequence[float] = SEARCH_GRID,
-                           progress: Progress | None = None) -> SearchResult:
-    """The A^mc of `grid` whose contracted shape is closest to `target` (W, L, V, S_ext).
+def choose_max_contraction(tried: Sequence[dict[str, float]], rest: dict[str, float],
+                           target: dict[str, float]) -> tuple[int, str]:
+    """The index of the candidate (one {"max_contraction", "W", "L", "V", "S_ext"} per grid
+    value, in grid order) whose contracted shape is closest to `target`, and the metric.
 
     Closeness is |V − V_target|, as in the paper. Only grid values up to the smallest volume
     are candidates: past it the cavity has collapsed and turns inside out, a second,
     meaningless branch of volumes. Where the volumes spread by less than FLAT_VOLUME of the
-    rest volume, V cannot choose and the mean relative difference of W and L does. Ties go
-    to the smaller A^mc.
+    rest volume (`rest`: the measures of the rest shape), V cannot choose and the mean
+    relative difference of W and L does. Ties go to the smaller A^mc.
     """
-    rest = cylinder_measures(model.points, model)
-    tried: list[dict[str, float]] = []
-    shapes: list[FloatArray] = []
-    for done, amc in enumerate(grid, start=1):
-        shapes.append(peak_shape(model, config, amc, curve))
-        tried.append({"max_contraction": amc, **cylinder_measures(shapes[-1], model)})
-        if progress is not None:
-            progress(done, len(grid))
     if not tried:
         raise InputError("the A^mc grid is empty")
     volumes = np.array([t["V"] for t in tried])
@@ -126,8 +124,7 @@ def search_max_contraction(model: Model, config: KinematicConfig, curve: Contrac
         metric = "V"
         last = int(np.argmin(volumes))
         miss = [abs(v - target["V"]) if i <= last else np.inf for i, v in enumerate(volumes)]
-    best = int(np.argmin(miss))  # the first of equal misses: the smaller A^mc
-    return SearchResult(float(grid[best]), shapes[best], tried, metric)
+    return int(np.argmin(miss)), metric  # the first of equal misses: the smaller A^mc
 
 
 def normalized(values: ArrayLike) -> FloatArray | None:

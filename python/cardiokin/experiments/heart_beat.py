@@ -27,7 +27,7 @@ from cardiokin.experiments.beats import (
 )
 from cardiokin.io.atomic import write_csv, write_json
 from cardiokin.io.resume import VELOCITY, WrittenFrames, check_same_run, written_frames
-from cardiokin.io.series import SeriesWriter
+from cardiokin.io.series import SeriesWriter, write_shape
 from cardiokin.labels import HEART_LABEL_NAMES
 from cardiokin.measures.chambers import (
     chamber_measures,
@@ -36,6 +36,7 @@ from cardiokin.measures.chambers import (
     volume_measure_name,
 )
 from cardiokin.measures.clinical import ClinicalMeasures
+from cardiokin.measures.cylinder import CYLINDER_MEASURES
 from cardiokin.measures.lv import LVMeasures, summarize
 from cardiokin.model import Model
 from cardiokin.scenario import Scenario
@@ -47,6 +48,10 @@ Progress = Callable[[str, int, int], None]
 ML_SUFFIX = "_volume_ml"
 #: The checkpoint of the beat in progress, beside its frames (for --resume).
 CHECKPOINT_NAME = "beat.json"
+#: The model at the end of the run (output.end_shape).
+END_SHAPE = "end_shape.vtu"
+#: The per-frame names of the LV cylinder's measures (CYLINDER_MEASURES) in the recording.
+CYLINDER_PREFIX = "cylinder_"
 
 
 # -- the beat -------------------------------------------------------------------------
@@ -72,9 +77,14 @@ def run_heart(s: Scenario, progress: Progress | None = None,
         write_json(out / "run.json", record)
         (out / CHECKPOINT_NAME).unlink(missing_ok=True)  # an earlier run's
     volumes, lv = _add_measures(sim, model)
+    cylinder = _add_cylinder_measures(sim, model, s)
     point = _resume_point(out, model) if resume else None
     run = _beats(sim, model, s, activation, out, progress, volumes, point)
     summary = _summary(model, s, run, lv, sim.boundary())
+    if cylinder:
+        summary["cylinder"] = _cylinder_summary(run)
+    if s.output.end_shape:
+        write_shape(out / END_SHAPE, model, sim.positions)
     _write_tables(out, run)
     if s.output.figures:
         _figures(out, model, timing, run, lv)
@@ -113,6 +123,31 @@ def _add_measures(sim: Simulation, model: Model
         if name != "lv_volume_ml":
             sim.add_measure(name, measure)
     return volumes, clinical
+
+
+def _add_cylinder_measures(sim: Simulation, model: Model, s: Scenario) -> bool:
+    """Registers W, L, V, S_ext of the built-in LV cylinder (cardiokin.measures.cylinder);
+    False for any other model."""
+    if s.model.builtin != "lv-cylinder":
+        return False
+    for name, measure in CYLINDER_MEASURES.items():
+        sim.add_measure(CYLINDER_PREFIX + name, _of_model(measure, model))
+    return True
+
+
+def _of_model(measure: Callable[[np.ndarray, Model], float], model: Model
+              ) -> Callable[[np.ndarray], float]:
+    return lambda x: measure(x, model)
+
+
+def _cylinder_summary(run: BeatRun) -> dict[str, Any]:
+    """The cylinder's W (mm), L (mm), V (mm³), S_ext (°) at the end of the run, and their
+    series over the reported beat (`series`: time_s and one list per measure)."""
+    rec = run.last.recording
+    series = {name: rec.measure(CYLINDER_PREFIX + name) for name in CYLINDER_MEASURES}
+    return {**{name: float(values[-1]) for name, values in series.items()},
+            "series": {"time_s": run.last.times.tolist(),
+                       **{name: values.tolist() for name, values in series.items()}}}
 
 
 def _beats(sim: Simulation, model: Model, s: Scenario, activation: np.ndarray, out: Path,
@@ -209,14 +244,17 @@ def _summary(model: Model, s: Scenario, run: BeatRun,
 
 
 def _write_tables(out: Path, run: BeatRun) -> None:
-    """volumes.csv, lv_measures.csv (and rv_measures.csv) of the reported beat."""
+    """volumes.csv, lv_measures.csv (and rv_measures.csv, cylinder_measures.csv) of the
+    reported beat."""
     rec, times = run.last.recording, run.last.times
     for name, keys in (("volumes.csv", [k for k in rec.measures if k.endswith(ML_SUFFIX)]),
                        ("lv_measures.csv", [k for k in rec.measures if k.startswith("lv_")]),
-                       ("rv_measures.csv", [k for k in rec.measures if k.startswith("rv_")])):
+                       ("rv_measures.csv", [k for k in rec.measures if k.startswith("rv_")]),
+                       ("cylinder_measures.csv",
+                        [k for k in rec.measures if k.startswith(CYLINDER_PREFIX)])):
         if keys or name == "volumes.csv":
             rows = [[t, *(rec.measures[k][i] for k in keys)] for i, t in enumerate(times)]
-            header = [k.replace(ML_SUFFIX, "_ml") for k in keys]
+            header = [k.replace(ML_SUFFIX, "_ml").removeprefix(CYLINDER_PREFIX) for k in keys]
             write_csv(out / name, rows, header=["time_s", *header])
 
 

@@ -75,7 +75,10 @@ def fitted_scenario(problem: BeatProblem, parameters: Mapping[str, float]) -> di
         ("model", "file"): s.model.file, ("fibers", "strokes"): s.fibers.strokes,
         ("fibers", "file"): s.fibers.file, ("activation", "file"): s.activation.file}
     paths.update({("model", "surfaces", k): v for k, v in s.model.surfaces.items()})
-    paths.update({("timing", "curves", k): v for k, v in s.timing.curves.items()})
+    paths.update({("timing", "curves", k): v for k, v in s.timing.curves.items()
+                  if isinstance(v, Path)})  # an inline curve has no path
+    if isinstance(s.timing.default_curve, Path):
+        paths[("timing", "default_curve")] = s.timing.default_curve
     for (*section, key), path in paths.items():
         inner = table
         for name in section:

@@ -28,12 +28,13 @@ import meshio
 import numpy as np
 import numpy.typing as npt
 
+from cardiokin.documents import meshio_read
 from cardiokin.errors import InputError
 from cardiokin.io.atomic import atomic_path, write_bytes
 from cardiokin.model import Model
 from cardiokin.signals import uninterrupted
 
-__all__ = ["SeriesWriter"]
+__all__ = ["SeriesWriter", "read_shape", "write_shape"]
 
 FRAMES_DIR = "frames"
 PVD_NAME = "series.pvd"
@@ -50,6 +51,62 @@ def _point_array(name: str, value: npt.ArrayLike, n: int) -> np.ndarray:
     if arr.dtype.kind not in "iuf":
         raise InputError(f"point array {name!r} must be numeric, got dtype {arr.dtype}")
     return arr.reshape(n, -1) if arr.ndim > 2 else arr
+
+
+def write_shape(path: str | os.PathLike[str], model: Model, positions: npt.ArrayLike,
+                **point_arrays: npt.ArrayLike) -> Path:
+    """One shape of `model` (positions in mm) as a VTU file, atomically, with the point data
+    of a series frame; `read_shape` reads its positions back exactly (float64)."""
+    points = _checked_positions(positions, model.n_vertices)
+    mesh = meshio.Mesh(points, [("tetra", model.tets)],
+                       point_data=_frame_data(model, points, None, point_arrays))
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        meshio.write(tmp, mesh, file_format="vtu")
+    return target
+
+
+def read_shape(path: str | os.PathLike[str], n_vertices: int) -> np.ndarray:
+    """The positions (mm) of a shape written by `write_shape`, checked against the model's
+    vertex count."""
+    source = Path(path)
+    if not source.is_file():
+        raise InputError(f"{source}: no such shape file")
+    mesh = meshio_read(source, "vtu", "a VTU shape")
+    points = np.asarray(mesh.points, dtype=np.float64)
+    if points.shape != (n_vertices, 3):
+        raise InputError(f"{source} has {len(points)} points; the model has {n_vertices}")
+    return points
+
+
+def _checked_positions(positions: npt.ArrayLike, n: int) -> np.ndarray:
+    points = np.asarray(positions, dtype=np.float64)
+    if points.shape != (n, 3):
+        raise InputError(f"positions must have shape (n_vertices, 3) = ({n}, 3), "
+                         f"got {points.shape}")
+    bad = np.flatnonzero(~np.all(np.isfinite(points), axis=1))
+    if bad.size:
+        raise InputError(f"positions: vertex {bad[0]} is not finite: {points[bad[0]]}")
+    return points
+
+
+def _frame_data(model: Model, points: np.ndarray, contraction: npt.ArrayLike | None,
+                extra: dict[str, npt.ArrayLike]) -> dict[str, Any]:
+    """A frame's point data: displacement (mm), labels, fibres, contraction and extras."""
+    n = model.n_vertices
+    data: dict[str, np.ndarray] = {"displacement": points - model.points,
+                                   "labels": model.labels}
+    if model.fibers is not None:
+        data["fibers"] = model.fibers
+    if contraction is not None:
+        c = np.asarray(contraction, dtype=np.float64)
+        if c.shape != (n,):
+            raise InputError(f"contraction must have shape (n_vertices,) = ({n},), "
+                             f"got {c.shape}")
+        data["contraction"] = c
+    for name, value in {**model.point_data, **extra}.items():
+        data[name] = _point_array(name, value, n)
+    return data
 
 
 class SeriesWriter:
@@ -105,8 +162,8 @@ class SeriesWriter:
         t = float(time)
         if not math.isfinite(t):
             raise InputError(f"time must be finite, got {time!r}")
-        points = self._positions(positions)
-        data = self._point_data(points, contraction, point_arrays)
+        points = _checked_positions(positions, self.model.n_vertices)
+        data = _frame_data(self.model, points, contraction, point_arrays)
         relative = f"{FRAMES_DIR}/frame_{len(self.frames):05d}.vtu"
         mesh = meshio.Mesh(points, [("tetra", self.model.tets)], point_data=data)
         with atomic_path(self.out_dir / relative) as tmp:
@@ -125,35 +182,6 @@ class SeriesWriter:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         self.close()
-
-    def _positions(self, positions: npt.ArrayLike) -> np.ndarray:
-        n = self.model.n_vertices
-        points = np.asarray(positions, dtype=np.float64)
-        if points.shape != (n, 3):
-            raise InputError(f"positions must have shape (n_vertices, 3) = ({n}, 3), "
-                             f"got {points.shape}")
-        bad = np.flatnonzero(~np.all(np.isfinite(points), axis=1))
-        if bad.size:
-            raise InputError(f"positions: vertex {bad[0]} is not finite: {points[bad[0]]}")
-        return points
-
-    def _point_data(self, points: np.ndarray, contraction: npt.ArrayLike | None,
-                    extra: dict[str, npt.ArrayLike]) -> dict[str, Any]:
-        model = self.model
-        n = model.n_vertices
-        data: dict[str, np.ndarray] = {"displacement": points - model.points,
-                                       "labels": model.labels}
-        if model.fibers is not None:
-            data["fibers"] = model.fibers
-        if contraction is not None:
-            c = np.asarray(contraction, dtype=np.float64)
-            if c.shape != (n,):
-                raise InputError(f"contraction must have shape (n_vertices,) = ({n},), "
-                                 f"got {c.shape}")
-            data["contraction"] = c
-        for name, value in {**model.point_data, **extra}.items():
-            data[name] = _point_array(name, value, n)
-        return data
 
     def _write_pvd(self) -> None:
         byte_order = "LittleEndian" if sys.byteorder == "little" else "BigEndian"

@@ -6,7 +6,7 @@ All take deformed positions `points` (n, 3) in mm and the `Model` built by
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -61,10 +61,14 @@ def slant_angle_deg(points: ArrayLike, model: Model) -> float:
     return float(np.degrees(angle).mean())
 
 
+#: The measures of the cylinder by name: W (mm), L (mm), V (mm^3), S_ext (degrees).
+CYLINDER_MEASURES: dict[str, Callable[[ArrayLike, Model], float]] = {
+    "W": wall_thickness, "L": length, "V": cavity_volume, "S_ext": slant_angle_deg}
+
+
 def cylinder_measures(points: ArrayLike, model: Model) -> dict[str, float]:
     """{"W": mm, "L": mm, "V": mm^3, "S_ext": degrees} for one frame of the LV cylinder."""
-    return {"W": wall_thickness(points, model), "L": length(points, model),
-            "V": cavity_volume(points, model), "S_ext": slant_angle_deg(points, model)}
+    return {name: measure(points, model) for name, measure in CYLINDER_MEASURES.items()}
 
 
 def ejection_fraction(volumes: Sequence[float] | ArrayLike) -> float:
