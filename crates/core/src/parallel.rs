@@ -5,7 +5,7 @@
 /// Elements per task: large enough to amortise scheduling, small enough to balance 2–16 cores.
 pub const CHUNK: usize = 256;
 // The region loops hand whole lane groups to each task.
-const _: () = assert!(CHUNK.is_multiple_of(crate::lanes::LANES));
+const _: () = assert!(CHUNK.is_multiple_of(crate::lanes::MAX_LANES));
 
 #[cfg(feature = "parallel")]
 pub struct Pool(Option<rayon::ThreadPool>);

@@ -12,7 +12,8 @@
 //! levels only pack more of them per instruction.
 
 use crate::error::{input, CoreError};
-use std::ops::{Add, AddAssign, Mul, Sub};
+use crate::rotation::RotationFloat;
+use std::ops::AddAssign;
 
 /// Storage and arithmetic of the shape-matching iterations.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,24 +39,12 @@ impl Precision {
     }
 }
 
-/// `f32` or `f64`: what the generic kernel needs of its float type.
-pub trait Float:
-    Copy
-    + Default
-    + Send
-    + Sync
-    + PartialEq
-    + std::fmt::Debug
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<Output = Self>
-    + AddAssign
-    + 'static
-{
+/// `f32` or `f64`: what the generic kernel needs of its float type (its lanes' arithmetic and
+/// rotation come with `RotationFloat`).
+pub trait Float: RotationFloat + AddAssign {
     const PRECISION: Precision;
     /// The nearest value of this type.
     fn of(x: f64) -> Self;
-    fn to_f64(self) -> f64;
 }
 
 impl Float for f64 {
@@ -64,10 +53,6 @@ impl Float for f64 {
     fn of(x: f64) -> Self {
         x
     }
-    #[inline(always)]
-    fn to_f64(self) -> f64 {
-        self
-    }
 }
 
 impl Float for f32 {
@@ -75,10 +60,6 @@ impl Float for f32 {
     #[inline(always)]
     fn of(x: f64) -> Self {
         x as f32
-    }
-    #[inline(always)]
-    fn to_f64(self) -> f64 {
-        self as f64
     }
 }
 
@@ -206,6 +187,42 @@ macro_rules! dispatch {
     };
 }
 pub(crate) use dispatch;
+/// As `dispatch!`, for a `$body::<F, W>` generic over its lane width too: W regions per group,
+/// 4 in f64 and on the baseline, 8 in f32 on AVX2, 16 in f32 on AVX-512 (a lane's result does
+/// not depend on W, so every level still gives the same numbers).
+macro_rules! dispatch_wide {
+    ($(#[$doc:meta])* fn $name:ident => $body:ident ($($arg:ident: $ty:ty),* $(,)?)) => {
+        $(#[$doc])*
+        #[inline]
+        fn $name<F: Float>(isa: Isa, $($arg: $ty),*) {
+            use $crate::lanes::LANES;
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                fn avx2<F: Float, const W: usize>($($arg: $ty),*) {
+                    $body::<F, W>($($arg),*)
+                }
+                #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+                fn avx512<F: Float, const W: usize>($($arg: $ty),*) {
+                    $body::<F, W>($($arg),*)
+                }
+                let f32 = F::PRECISION == $crate::precision::Precision::F32;
+                // SAFETY: a solver holds a level only after `Isa::available` confirmed it.
+                match isa {
+                    Isa::Avx2 if f32 => return unsafe { avx2::<F, 8>($($arg),*) },
+                    Isa::Avx2 => return unsafe { avx2::<F, LANES>($($arg),*) },
+                    Isa::Avx512 if f32 => return unsafe { avx512::<F, 16>($($arg),*) },
+                    Isa::Avx512 => return unsafe { avx512::<F, LANES>($($arg),*) },
+                    Isa::Baseline => {}
+                }
+            }
+            let _ = isa;
+            $body::<F, LANES>($($arg),*)
+        }
+    };
+}
+pub(crate) use dispatch_wide;
+
 
 #[cfg(test)]
 mod tests {

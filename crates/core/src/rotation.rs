@@ -11,8 +11,8 @@
 //! quaternion always gives an orthonormal R with det +1, reflections and degenerate inputs
 //! included.
 
-use crate::lanes::{lane, F64x4, Real, LANES};
-use crate::linalg::{frobenius, Mat3, IDENTITY};
+use crate::lanes::{lane, Lanes, Real, Scalar, F64x4, LANES};
+use crate::linalg::{frobenius, Mat3};
 
 type Mat4 = [[f64; 4]; 4];
 
@@ -135,9 +135,9 @@ fn gaps_too_small(gaps: f64) -> bool {
 /// The eigenvector from adj(N − λI) = P′(λ) v vᵀ: column c has norm P′(λ)|v_c| and some
 /// |v_c| ≥ 1/2, so take the first column that is large enough (else the largest).
 /// `column(c)` yields column c; None when it cannot be normalised.
-fn pick_adjugate_column(gaps: f64, column: impl Fn(usize) -> [f64; 4]) -> Option<[f64; 4]> {
-    let mut best = [0.0; 4];
-    let mut best_norm2 = 0.0;
+fn pick_adjugate_column<T: Scalar>(gaps: T, column: impl Fn(usize) -> [T; 4]) -> Option<[T; 4]> {
+    let mut best = [T::default(); 4];
+    let mut best_norm2 = T::default();
     for c in 0..4 {
         let col = column(c);
         let n2 = ((col[0] * col[0] + col[1] * col[1]) + col[2] * col[2]) + col[3] * col[3];
@@ -145,11 +145,11 @@ fn pick_adjugate_column(gaps: f64, column: impl Fn(usize) -> [f64; 4]) -> Option
             best_norm2 = n2;
             best = col;
         }
-        if n2 >= 0.2 * gaps * gaps {
+        if n2 >= T::splat(0.2) * gaps * gaps {
             break;
         }
     }
-    let inv = 1.0 / best_norm2.sqrt();
+    let inv = T::splat(1.0) / best_norm2.sqrt();
     inv.is_finite().then(|| best.map(|x| x * inv))
 }
 
@@ -274,8 +274,15 @@ fn normaliser(a: &Mat3) -> Option<f64> {
 /// for a nearby A, e.g. the same region one iteration earlier); the guess only shortens the
 /// Newton run. Returns (R, eigenvalue).
 pub fn nearest_rotation_warm(a: &Mat3, guess: f64) -> (Mat3, f64) {
+    let (q, lambda) = nearest_quaternion_warm(a, guess);
+    (quaternion_to_matrix(q), lambda)
+}
+
+/// `nearest_rotation_warm` as the unit quaternion of R: (1, 0, 0, 0) and NaN for a zero or
+/// non-finite A.
+fn nearest_quaternion_warm(a: &Mat3, guess: f64) -> ([f64; 4], f64) {
     let Some(inv) = normaliser(a) else {
-        return (IDENTITY, f64::NAN);
+        return ([1.0, 0.0, 0.0, 0.0], f64::NAN);
     };
     // Normalising makes every threshold scale-free and keeps the quartic far from overflow.
     let an = a.map(|row| row.map(|x| x * inv));
@@ -288,76 +295,174 @@ pub fn nearest_rotation_warm(a: &Mat3, guess: f64) -> (Mat3, f64) {
     } else {
         pick_adjugate_column(gaps, |c| adjugate_column(&p, c))
     };
-    (
-        quaternion_to_matrix(q.unwrap_or_else(|| jacobi_top_eigenvector(&n))),
-        lambda,
-    )
+    (q.unwrap_or_else(|| jacobi_top_eigenvector(&n)), lambda)
 }
 
 /// `nearest_rotation_warm` for four matrices at once, lane by lane bit-identical to it.
 pub fn nearest_rotations(a: &[Mat3; LANES], guess: [f64; LANES]) -> ([Mat3; LANES], [f64; LANES]) {
     let lanes: [[F64x4; 3]; 3] =
-        std::array::from_fn(|i| std::array::from_fn(|j| F64x4(std::array::from_fn(|l| a[l][i][j]))));
+        std::array::from_fn(|i| std::array::from_fn(|j| Lanes(std::array::from_fn(|l| a[l][i][j]))));
     let (r, eigenvalues) = nearest_rotations_lanes(&lanes, guess);
     (std::array::from_fn(|l| lane(&r, l)), eigenvalues)
 }
 
-/// 1/‖A‖_F per lane; the squares are summed in the scalar path's order, so a lane agrees
+/// What the lane rotation needs of its float type: the round-off thresholds of the Newton and
+/// adjugate tests, and what a lane does when the fast path cannot resolve it.
+pub trait RotationFloat: Scalar {
+    /// A Newton step at most this times max(|λ|, 1e-3) is round-off (or negative): stop.
+    const ROUND_OFF_STEP: Self;
+    /// Newton also stops once the error its next step would leave, step² P″/(2P′), is below
+    /// this times max(|λ|, 1e-3).
+    const TOLERANCE: Self;
+    /// Below this product of spectral gaps P′(λ) the adjugate is not trusted.
+    const MIN_GAPS: Self;
+    /// ‖A‖² strictly inside this range is normalised by 1/√‖A‖² directly.
+    const NORM2_RANGE: (Self, Self);
+    /// A Newton start at or above the top eigenvalue, from the lane's coefficients and guess.
+    fn newton_start(coefficients: (Self, Self, Self), guess: Self) -> Self;
+    /// The quaternion and eigenvalue of a lane outside the fast path: `a` its moment, `n` its
+    /// normalised Horn matrix and `lambda` its Newton result where `normalised`.
+    fn unresolved(a: &[[Self; 3]; 3], n: &[[Self; 4]; 4], lambda: Self, guess: Self, normalised: bool) -> ([Self; 4], Self);
+    /// 1/‖A‖_F outside `NORM2_RANGE`, None where this type gives it up.
+    fn slow_normaliser(a: &[[Self; 3]; 3]) -> Option<Self>;
+}
+
+/// The reference: the thresholds and fallbacks of the scalar `nearest_rotation_warm`.
+impl RotationFloat for f64 {
+    const ROUND_OFF_STEP: f64 = 1e-15;
+    const TOLERANCE: f64 = 1e-16;
+    const MIN_GAPS: f64 = 1e-6;
+    const NORM2_RANGE: (f64, f64) = (1e-280, 1e280);
+
+    #[inline(always)]
+    fn newton_start(coefficients: (f64, f64, f64), guess: f64) -> f64 {
+        newton_start(coefficients, guess)
+    }
+
+    fn unresolved(_: &Mat3, n: &Mat4, lambda: f64, _: f64, normalised: bool) -> ([f64; 4], f64) {
+        if normalised {
+            (jacobi_top_eigenvector(n), lambda)
+        } else {
+            ([1.0, 0.0, 0.0, 0.0], f64::NAN)
+        }
+    }
+
+    fn slow_normaliser(a: &Mat3) -> Option<f64> {
+        normaliser(a)
+    }
+}
+
+/// The f32 thresholds, scaled from f64's by the unit round-off (u = 2⁻²⁴ ≈ 6.0e-8 against
+/// 2⁻⁵³ ≈ 1.1e-16):
+/// - `ROUND_OFF_STEP`: f64 stops at 1e-15 ≈ 4.5 ulp of λ; 4.5 ulp in f32 is 5.4e-7.
+/// - `TOLERANCE`: f64 asks for a left-over error of 1e-16 ≈ 0.9 u; f32 the same 0.9 u, 5.4e-8.
+/// - `MIN_GAPS`: the adjugate column's relative error is about ε_P/P′² + ε/P′, where ε_P ≈ 10 u
+///   is the round-off of evaluating P (terms up to λ⁴ ≈ 9 at ‖A‖ = 1) and moves λ by ε_P/P′.
+///   f64's 1e-6 keeps that near 1e-3 at worst; in f32 the same 1e-3 needs P′² ≥ 6e-4, so
+///   P′ ≥ 0.025, and 0.05 halves it again. P′ = 8(σ2+σ3)(σ1+σ3)(σ1+σ2) ≥ 0.05 holds but for
+///   nearly collinear regions (σ2 + σ3 ≲ 0.01 ‖A‖), which go to f64.
+/// - `NORM2_RANGE`: ‖A‖² summed in f32 neither overflows (3.4e38) nor loses digits to
+///   subnormals (1.2e-38) with 8 orders to spare either side.
+///
+/// A lane the fast path cannot resolve (gaps below `MIN_GAPS`, ‖A‖² outside the range, zero
+/// or non-finite A) is rotated by the scalar f64 path on its moment widened to f64: rare, and
+/// guarded exactly as in f64. The Newton start is proven an upper bound in f64 (Budan–Fourier
+/// on the lane's f32 coefficients, widened exactly) and rounded up to f32, so the f32 Newton
+/// descends onto the top root and not another one.
+impl RotationFloat for f32 {
+    const ROUND_OFF_STEP: f32 = 5.4e-7;
+    const TOLERANCE: f32 = 5.4e-8;
+    const MIN_GAPS: f32 = 0.05;
+    const NORM2_RANGE: (f32, f32) = (1e-30, 1e30);
+
+    #[inline(always)]
+    fn newton_start((e2, e3, e4): (f32, f32, f32), guess: f32) -> f32 {
+        let upper = newton_start((e2 as f64, e3 as f64, e4 as f64), guess as f64);
+        let rounded = upper as f32;
+        if (rounded as f64) < upper {
+            rounded.next_up()
+        } else {
+            rounded
+        }
+    }
+
+    fn unresolved(a: &[[f32; 3]; 3], _: &[[f32; 4]; 4], _: f32, guess: f32, _: bool) -> ([f32; 4], f32) {
+        let (q, lambda) = nearest_quaternion_warm(&a.map(|row| row.map(f64::from)), f64::from(guess));
+        (q.map(|x| x as f32), lambda as f32)
+    }
+
+    fn slow_normaliser(_: &[[f32; 3]; 3]) -> Option<f32> {
+        None
+    }
+}
+
+/// 1/‖A‖_F per lane; the squares are summed in the scalar path's order, so an f64 lane agrees
 /// bit for bit with `normaliser` whenever it takes this fast range.
 #[inline(always)]
-fn normalisers(a: &[[F64x4; 3]; 3]) -> [Option<f64>; LANES] {
-    let mut norm2 = F64x4::splat(0.0);
+fn normalisers<T: RotationFloat, const W: usize>(a: &[[Lanes<T, W>; 3]; 3]) -> [Option<T>; W] {
+    let mut norm2 = Lanes::<T, W>::splat(0.0);
     for row in a {
         for &x in row {
             norm2 = norm2 + x * x;
         }
     }
-    let mut inv = [None; LANES];
+    let (low, high) = T::NORM2_RANGE;
+    let mut inv = [None; W];
     for (l, x) in inv.iter_mut().enumerate() {
         let n2 = norm2.0[l];
-        *x = if n2 > 1e-280 && n2 < 1e280 {
-            Some(1.0 / n2.sqrt())
+        *x = if n2 > low && n2 < high {
+            Some(T::splat(1.0) / n2.sqrt())
         } else {
-            normaliser(&lane(a, l))
+            T::slow_normaliser(&lane(a, l))
         };
     }
     inv
 }
 
-/// `newton_step` on four lanes, the same operations and tests written without branches
-/// (selects and non-short-circuit `|`), so that the compiler keeps them packed.
+/// The Newton step of `newton_step` on W lanes, the same operations and tests written without
+/// branches (selects and non-short-circuit `|`), so that the compiler keeps them packed.
 #[inline(always)]
-fn newton_steps((e2, e3, e4): (F64x4, F64x4, F64x4), lambda: F64x4) -> (F64x4, F64x4, [bool; LANES]) {
+fn newton_steps<T: RotationFloat, const W: usize>(
+    (e2, e3, e4): (Lanes<T, W>, Lanes<T, W>, Lanes<T, W>),
+    lambda: Lanes<T, W>,
+) -> (Lanes<T, W>, Lanes<T, W>, [bool; W]) {
+    let splat = Lanes::<T, W>::splat;
     let p = ((lambda * lambda + e2) * lambda - e3) * lambda + e4;
-    let dp = (F64x4::splat(4.0) * lambda * lambda + F64x4::splat(2.0) * e2) * lambda - e3;
+    let dp = (splat(4.0) * lambda * lambda + splat(2.0) * e2) * lambda - e3;
     let step = p / dp;
     let next = lambda - step;
-    let ddp = F64x4::splat(12.0) * lambda * lambda + F64x4::splat(2.0) * e2;
+    let ddp = splat(12.0) * lambda * lambda + splat(2.0) * e2;
+    let (zero, floor, two) = (T::splat(0.0), T::splat(1e-3), T::splat(2.0));
     let mut out = next;
-    let mut done = [false; LANES];
-    for l in 0..LANES {
+    let mut done = [false; W];
+    for l in 0..W {
         let (dp, step, next) = (dp.0[l], step.0[l], next.0[l]);
         // The select below is `next.abs().max(1e-3)`.
-        let bad = dp.is_nan() | (dp <= 0.0);
-        let magnitude = if next.abs() > 1e-3 { next.abs() } else { 1e-3 };
-        let tolerance = 1e-16 * magnitude;
-        let converged = (step <= 1e-15 * magnitude) | (step * step * ddp.0[l] <= 2.0 * dp * tolerance);
+        let bad = dp.is_nan() | (dp <= zero);
+        let magnitude = if next.abs() > floor { next.abs() } else { floor };
+        let tolerance = T::TOLERANCE * magnitude;
+        let converged = (step <= T::ROUND_OFF_STEP * magnitude) | (step * step * ddp.0[l] <= two * dp * tolerance);
         out.0[l] = if bad { lambda.0[l] } else { next };
         done[l] = bad | converged;
     }
     (out, dp, done)
 }
 
-/// As `nearest_rotations`, for matrices already in lanes (entry [i][j] holds A_ij of the four
+/// As `nearest_rotations`, for matrices already in lanes (entry [i][j] holds A_ij of the W
 /// matrices), which is how the moment gather produces them; the rotations come back in lanes.
-/// Always inlined, so that it is compiled for the instruction set of the kernel calling it.
+/// In f64 every lane is bit-identical to `nearest_rotation_warm`; in either type a lane's
+/// result does not depend on W or on the other lanes. Always inlined, so that it is compiled
+/// for the instruction set of the kernel calling it.
 #[inline(always)]
-pub fn nearest_rotations_lanes(a: &[[F64x4; 3]; 3], guess: [f64; LANES]) -> ([[F64x4; 3]; 3], [f64; LANES]) {
+pub fn nearest_rotations_lanes<T: RotationFloat, const W: usize>(
+    a: &[[Lanes<T, W>; 3]; 3],
+    guess: [T; W],
+) -> ([[Lanes<T, W>; 3]; 3], [T; W]) {
     // Plain loops rather than `from_fn` and `map`, which were left as out-of-line calls.
     let inv = normalisers(a);
-    let mut scale = F64x4::splat(0.0);
-    for l in 0..LANES {
-        scale.0[l] = inv[l].unwrap_or(0.0);
+    let mut scale = Lanes::<T, W>::splat(0.0);
+    for l in 0..W {
+        scale.0[l] = inv[l].unwrap_or_default();
     }
     let mut an = *a;
     for row in an.iter_mut() {
@@ -368,17 +473,17 @@ pub fn nearest_rotations_lanes(a: &[[F64x4; 3]; 3], guess: [f64; LANES]) -> ([[F
     let n = horn_matrix(&an);
     let coefficients = characteristic(&an, &n);
     let (e2, e3, e4) = coefficients;
-    let mut lambda = F64x4::splat(0.0);
-    for l in 0..LANES {
-        lambda.0[l] = newton_start((e2.0[l], e3.0[l], e4.0[l]), guess[l]);
+    let mut lambda = Lanes::<T, W>::splat(0.0);
+    for l in 0..W {
+        lambda.0[l] = T::newton_start((e2.0[l], e3.0[l], e4.0[l]), guess[l]);
     }
-    let mut gaps = F64x4::splat(0.0);
-    let mut active = [true; LANES];
-    // All four chains step together (packed, their divisions overlapped); a finished lane
-    // keeps its values, so each lane follows exactly the scalar sequence.
+    let mut gaps = Lanes::<T, W>::splat(0.0);
+    let mut active = [true; W];
+    // All chains step together (packed, their divisions overlapped); a finished lane keeps its
+    // values, so each lane follows exactly the scalar sequence.
     for _ in 0..MAX_NEWTON_STEPS {
         let (next, slope, done) = newton_steps(coefficients, lambda);
-        for l in 0..LANES {
+        for l in 0..W {
             let a = active[l];
             lambda.0[l] = if a { next.0[l] } else { lambda.0[l] };
             gaps.0[l] = if a { slope.0[l] } else { gaps.0[l] };
@@ -391,15 +496,14 @@ pub fn nearest_rotations_lanes(a: &[[F64x4; 3]; 3], guess: [f64; LANES]) -> ([[F
     let p = shifted(&n, lambda);
     // Column 0 nearly always qualifies; the other columns only where it does not.
     let first = adjugate_column(&p, 0);
-    let mut quaternion = [F64x4::splat(0.0); 4];
-    let mut eigenvalues = [f64::NAN; LANES];
-    for l in 0..LANES {
-        let q = if inv[l].is_none() {
-            [1.0, 0.0, 0.0, 0.0]
+    let mut quaternion = [Lanes::<T, W>::splat(0.0); 4];
+    let mut eigenvalues = [T::splat(f64::NAN); W];
+    for l in 0..W {
+        let (q, eigenvalue) = if inv[l].is_none() {
+            T::unresolved(&lane(a, l), &lane(&n, l), lambda.0[l], guess[l], false)
         } else {
-            eigenvalues[l] = lambda.0[l];
             let g = gaps.0[l];
-            let q = if gaps_too_small(g) {
+            let q = if g.is_nan() || g <= T::MIN_GAPS {
                 None
             } else {
                 pick_adjugate_column(g, |c| {
@@ -410,8 +514,12 @@ pub fn nearest_rotations_lanes(a: &[[F64x4; 3]; 3], guess: [f64; LANES]) -> ([[F
                     }
                 })
             };
-            q.unwrap_or_else(|| jacobi_top_eigenvector(&lane(&n, l)))
+            match q {
+                Some(q) => (q, lambda.0[l]),
+                None => T::unresolved(&lane(a, l), &lane(&n, l), lambda.0[l], guess[l], true),
+            }
         };
+        eigenvalues[l] = eigenvalue;
         for k in 0..4 {
             quaternion[k].0[l] = q[k];
         }

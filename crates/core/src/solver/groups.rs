@@ -1,12 +1,12 @@
 //! The regions in pairs of consecutive regions for the moment gather (eq. 4–5): each pair's
 //! member lists are padded to the larger region and stored lane-major, so one pass over a
 //! pair's slots accumulates two regions at once in 128-bit vectors (SSE2, wasm simd128), and
-//! two pairs fill the four rotation lanes without transposes. Two lanes, not four: the twelve
+//! W/2 consecutive pairs fill a group's W rotation lanes without transposes (W = 4, 8 or 16:
+//! the layout does not depend on W). Two lanes, not four: the twelve
 //! moment accumulators of four lanes overflow the sixteen 128-bit registers and spill every
-//! slot, which measured slower. Weights and positions are of the kernel's float type `F`; the
-//! sums come back as f64 lanes for the rotation.
+//! slot, which measured slower. Weights, positions and sums are of the kernel's float type `F`.
 
-use crate::lanes::{F64x4, LANES};
+use crate::lanes::{Lanes, MAX_LANES};
 use crate::precision::{Float, Vec3F};
 use crate::regions::Regions;
 
@@ -24,17 +24,18 @@ pub struct RegionGroups<F> {
 }
 
 /// Σ_i w (y_i − y_r) and Σ_i w (y_i − y_r)(x0_i − c0_r)ᵀ per lane.
-pub struct Moments {
-    pub sum: [F64x4; 3],
-    pub m: [[F64x4; 3]; 3],
+pub struct Moments<F, const W: usize> {
+    pub sum: [Lanes<F, W>; 3],
+    pub m: [[Lanes<F, W>; 3]; 3],
 }
 
 impl<F: Float> RegionGroups<F> {
     /// `weights` are w_i^r in the CSR order of `regions`.
     pub fn new(regions: &Regions, weights: &[f64]) -> Self {
         let n = regions.len();
-        // Whole groups of LANES regions, so that group g is pairs LANES/PAIR g, … .
-        let n_pairs = n.div_ceil(LANES) * (LANES / PAIR);
+        // Whole groups of the widest width, so that group g of W regions is pairs W/PAIR g, …
+        // for every W.
+        let n_pairs = n.div_ceil(MAX_LANES) * (MAX_LANES / PAIR);
         let mut offsets = Vec::with_capacity(n_pairs + 1);
         let mut members = Vec::new();
         let mut lane_weights = Vec::new();
@@ -68,10 +69,10 @@ impl<F: Float> RegionGroups<F> {
         }
     }
 
-    /// Region of lane l in group g of `LANES` regions (the last region for lanes past the end).
+    /// Region of lane l in group g of W regions (the last region for lanes past the end).
     #[inline]
-    pub fn region(&self, g: usize, l: usize) -> usize {
-        (g * LANES + l).min(self.n_regions - 1)
+    pub fn region<const W: usize>(&self, g: usize, l: usize) -> usize {
+        (g * W + l).min(self.n_regions - 1)
     }
 
     pub fn memory_bytes(&self) -> usize {
@@ -79,29 +80,29 @@ impl<F: Float> RegionGroups<F> {
         self.offsets.len() * size_of::<u32>() + self.members.len() * (size_of::<[u32; PAIR]>() + size_of::<[F; PAIR]>())
     }
 
-    /// The moment sums of group g (four regions) from the shape `y`, relative to each region's
+    /// The moment sums of group g (W regions) from the shape `y`, relative to each region's
     /// own vertex (`anchor`) and rest centre `c0`, summed in member order as the scalar
-    /// definition (in `F`, widened to f64 at the end).
+    /// definition.
     #[inline(always)]
-    pub fn moments(
+    pub fn moments<const W: usize>(
         &self,
         g: usize,
         y: &[Vec3F<F>],
         rest: &[Vec3F<F>],
-        anchor: &[Vec3F<F>; LANES],
-        c0: &[Vec3F<F>; LANES],
-    ) -> Moments {
-        let mut sum = [F64x4([0.0; LANES]); 3];
-        let mut m = [[F64x4([0.0; LANES]); 3]; 3];
-        for half in 0..LANES / PAIR {
-            let h = g * (LANES / PAIR) + half;
+        anchor: &[Vec3F<F>; W],
+        c0: &[Vec3F<F>; W],
+    ) -> Moments<F, W> {
+        let mut sum = [Lanes([F::default(); W]); 3];
+        let mut m = [[Lanes([F::default(); W]); 3]; 3];
+        for half in 0..W / PAIR {
+            let h = g * (W / PAIR) + half;
             let lanes = half * PAIR..(half + 1) * PAIR;
             let (hs, hm) = self.pair_moments(h, y, rest, &anchor[lanes.clone()], &c0[lanes]);
             for l in 0..PAIR {
                 for a in 0..3 {
-                    sum[a].0[half * PAIR + l] = hs[a][l].to_f64();
+                    sum[a].0[half * PAIR + l] = hs[a][l];
                     for b in 0..3 {
-                        m[a][b].0[half * PAIR + l] = hm[a][b][l].to_f64();
+                        m[a][b].0[half * PAIR + l] = hm[a][b][l];
                     }
                 }
             }

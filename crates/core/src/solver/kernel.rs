@@ -5,10 +5,12 @@
 
 use super::groups::RegionGroups;
 use super::{blend_weights, rest_centres, Setup};
-use crate::lanes::{lane, F64x4, Real, LANES};
-use crate::linalg::{Mat3, Vec3};
+use crate::lanes::{Lanes, Real};
+#[cfg(test)]
+use crate::linalg::Mat3;
+use crate::linalg::Vec3;
 use crate::parallel::Pool;
-use crate::precision::{dispatch, vec3_of, vec3_to_f64, Float, Isa, Vec3F};
+use crate::precision::{dispatch, dispatch_wide, vec3_of, vec3_to_f64, Float, Isa, Vec3F};
 use crate::regions::Regions;
 use crate::rotation::nearest_rotations_lanes;
 
@@ -20,12 +22,25 @@ pub(super) struct RegionFit<F> {
     /// L row-major (entries 0..9), then o (9..12).
     pub(super) map: [F; 12],
     /// Top eigenvalue of the normalised Horn matrix, the warm start of the next fit.
-    pub(super) eigenvalue: f64,
+    pub(super) eigenvalue: F,
 }
 
 impl<F: Float> RegionFit<F> {
+    /// The fit of lane `l` of a group's L and o.
     #[inline(always)]
-    pub(super) fn new(linear: &Mat3, offset: Vec3, eigenvalue: f64) -> Self {
+    fn of_lane<const W: usize>(linear: &[[Lanes<F, W>; 3]; 3], offset: &[Lanes<F, W>; 3], l: usize, eigenvalue: F) -> Self {
+        let mut map = [F::default(); 12];
+        for a in 0..3 {
+            for b in 0..3 {
+                map[3 * a + b] = linear[a][b].0[l];
+            }
+            map[9 + a] = offset[a].0[l];
+        }
+        RegionFit { map, eigenvalue }
+    }
+
+    #[cfg(test)]
+    pub(super) fn new(linear: &Mat3, offset: Vec3, eigenvalue: F) -> Self {
         let mut map = [F::default(); 12];
         for a in 0..3 {
             for b in 0..3 {
@@ -46,7 +61,7 @@ impl<F: Float> Default for RegionFit<F> {
     fn default() -> Self {
         RegionFit {
             map: [F::default(); 12],
-            eigenvalue: f64::NAN,
+            eigenvalue: F::splat(f64::NAN),
         }
     }
 }
@@ -183,8 +198,8 @@ impl<F> Clone for BlendView<'_, F> {
 }
 impl<F> Copy for BlendView<'_, F> {}
 
-dispatch! {
-    /// `match_chunk_body` at the level `isa`.
+dispatch_wide! {
+    /// `match_chunk_body` at the level `isa`, in groups of that level's width.
     fn match_chunk => match_chunk_body(k: KernelView<'_, F>, inputs: Inputs<'_>, first: usize, out: &mut [RegionFit<F>])
 }
 
@@ -193,48 +208,51 @@ dispatch! {
     fn blend_chunk => blend_chunk_body(k: BlendView<'_, F>, first: usize, out: &mut [Vec3F<F>])
 }
 
-/// The fits of the regions `first..first + out.len()` (whole lane groups).
+/// The fits of the regions `first..first + out.len()` (whole groups of W regions), in `F`.
 #[inline(always)]
-fn match_chunk_body<F: Float>(k: KernelView<'_, F>, inputs: Inputs<'_>, first: usize, out: &mut [RegionFit<F>]) {
+fn match_chunk_body<F: Float, const W: usize>(
+    k: KernelView<'_, F>,
+    inputs: Inputs<'_>,
+    first: usize,
+    out: &mut [RegionFit<F>],
+) {
     let s = inputs.setup;
+    let splat = Lanes::<F, W>::splat;
     // Plain loops throughout: `from_fn` and `map` here were left as out-of-line calls.
-    for (j, group) in out.chunks_mut(LANES).enumerate() {
-        let g = first / LANES + j;
-        let mut rs = [0; LANES];
-        let (mut anchor, mut c0) = ([[F::default(); 3]; LANES], [[F::default(); 3]; LANES]);
-        let (mut fibers, mut scalings) = ([[0.0; 3]; LANES], [[0.0; 2]; LANES]);
-        let (mut guesses, mut inv_weight_sum) = ([f64::NAN; LANES], F64x4::splat(0.0));
-        for l in 0..LANES {
-            let r = k.groups.region(g, l);
-            rs[l] = r;
+    for (j, group) in out.chunks_mut(W).enumerate() {
+        let g = first / W + j;
+        let (mut anchor, mut c0) = ([[F::default(); 3]; W], [[F::default(); 3]; W]);
+        let (mut fibers, mut scalings) = ([[0.0; 3]; W], [[0.0; 2]; W]);
+        let (mut guesses, mut inv_weight_sum) = ([F::splat(f64::NAN); W], splat(0.0));
+        for l in 0..W {
+            let r = k.groups.region::<W>(g, l);
             (anchor[l], c0[l]) = (k.shape[r], k.rest_centre[r]);
             (fibers[l], scalings[l]) = (s.fibers[r], inputs.scalings[r]);
-            inv_weight_sum.0[l] = s.inv_weight_sum[r];
+            inv_weight_sum.0[l] = F::of(s.inv_weight_sum[r]);
             if let Some(fit) = group.get(l) {
                 guesses[l] = fit.eigenvalue;
             }
         }
         let sums = k.groups.moments(g, k.shape, k.rest, &anchor, &c0);
-        let t = tensor_lanes(fibers, scalings);
+        let t = tensor_lanes::<F, W>(fibers, scalings);
         let moment = lanes_mat_mul(&sums.m, &t);
         let (rotations, eigenvalues) = nearest_rotations_lanes(&moment, guesses);
         // g_i^r = L x0_i + o with L = R T, o = c − L c0 (eq. 6), in `region_fit`'s order.
         let linear = lanes_mat_mul(&rotations, &t);
-        let mut offset = [F64x4::splat(0.0); 3];
+        let mut offset = [splat(0.0); 3];
         for a in 0..3 {
-            let (mut y, mut c) = (F64x4::splat(0.0), [F64x4::splat(0.0); 3]);
-            for l in 0..LANES {
-                y.0[l] = anchor[l][a].to_f64();
+            let (mut y, mut c) = (splat(0.0), [splat(0.0); 3]);
+            for l in 0..W {
+                y.0[l] = anchor[l][a];
                 for b in 0..3 {
-                    c[b].0[l] = c0[l][b].to_f64();
+                    c[b].0[l] = c0[l][b];
                 }
             }
             let centre = y + sums.sum[a] * inv_weight_sum;
             offset[a] = centre - (linear[a][0] * c[0] + linear[a][1] * c[1] + linear[a][2] * c[2]);
         }
         for (l, fit) in group.iter_mut().enumerate() {
-            let o = [offset[0].0[l], offset[1].0[l], offset[2].0[l]];
-            *fit = RegionFit::new(&lane(&linear, l), o, eigenvalues[l]);
+            *fit = RegionFit::of_lane(&linear, &offset, l, eigenvalues[l]);
         }
     }
 }
@@ -259,21 +277,25 @@ fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Vec3
     }
 }
 
-/// `contraction_tensor` of four regions in lanes from their (k, t), with the same operations
-/// in the same order.
+/// `contraction_tensor` of W regions in lanes from their (k, t), with the same operations in
+/// the same order (in `F`, from k, t and d rounded to `F`).
 #[inline(always)]
-pub(super) fn tensor_lanes(fibers: [Vec3; LANES], scalings: [[f64; 2]; LANES]) -> [[F64x4; 3]; 3] {
-    let (mut k, mut transverse, mut d) = (F64x4::splat(0.0), F64x4::splat(0.0), [F64x4::splat(0.0); 3]);
-    for l in 0..LANES {
-        (k.0[l], transverse.0[l]) = (scalings[l][0], scalings[l][1]);
+pub(super) fn tensor_lanes<F: Float, const W: usize>(
+    fibers: [Vec3; W],
+    scalings: [[f64; 2]; W],
+) -> [[Lanes<F, W>; 3]; 3] {
+    let zero = Lanes::<F, W>::splat(0.0);
+    let (mut k, mut transverse, mut d) = (zero, zero, [zero; 3]);
+    for l in 0..W {
+        (k.0[l], transverse.0[l]) = (F::of(scalings[l][0]), F::of(scalings[l][1]));
         for i in 0..3 {
-            d[i].0[l] = fibers[l][i];
+            d[i].0[l] = F::of(fibers[l][i]);
         }
     }
-    let mut t = [[F64x4::splat(0.0); 3]; 3];
+    let mut t = [[zero; 3]; 3];
     for i in 0..3 {
         for j in 0..3 {
-            t[i][j] = k * d[i] * d[j] + if i == j { transverse } else { F64x4::splat(0.0) };
+            t[i][j] = k * d[i] * d[j] + if i == j { transverse } else { zero };
         }
     }
     t
