@@ -123,7 +123,10 @@ impl<T: Scalar, const W: usize> Neg for Lanes<T, W> {
 
 /// Lane `l` of a matrix of lanes.
 #[inline(always)]
-pub fn lane<T: Scalar, const W: usize, const R: usize, const C: usize>(m: &[[Lanes<T, W>; C]; R], l: usize) -> [[T; C]; R] {
+pub fn lane<T: Scalar, const W: usize, const R: usize, const C: usize>(
+    m: &[[Lanes<T, W>; C]; R],
+    l: usize,
+) -> [[T; C]; R] {
     // Loops rather than `map`, which the compiler left as out-of-line calls in the kernel.
     let mut out = [[T::default(); C]; R];
     for i in 0..R {

@@ -223,7 +223,6 @@ macro_rules! dispatch_wide {
 }
 pub(crate) use dispatch_wide;
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -11,7 +11,7 @@
 //! quaternion always gives an orthonormal R with det +1, reflections and degenerate inputs
 //! included.
 
-use crate::lanes::{lane, Lanes, Real, Scalar, F64x4, LANES};
+use crate::lanes::{lane, F64x4, Lanes, Real, Scalar, LANES};
 use crate::linalg::{frobenius, Mat3};
 
 type Mat4 = [[f64; 4]; 4];
@@ -322,7 +322,13 @@ pub trait RotationFloat: Scalar {
     fn newton_start(coefficients: (Self, Self, Self), guess: Self) -> Self;
     /// The quaternion and eigenvalue of a lane outside the fast path: `a` its moment, `n` its
     /// normalised Horn matrix and `lambda` its Newton result where `normalised`.
-    fn unresolved(a: &[[Self; 3]; 3], n: &[[Self; 4]; 4], lambda: Self, guess: Self, normalised: bool) -> ([Self; 4], Self);
+    fn unresolved(
+        a: &[[Self; 3]; 3],
+        n: &[[Self; 4]; 4],
+        lambda: Self,
+        guess: Self,
+        normalised: bool,
+    ) -> ([Self; 4], Self);
     /// 1/‖A‖_F outside `NORM2_RANGE`, None where this type gives it up.
     fn slow_normaliser(a: &[[Self; 3]; 3]) -> Option<Self>;
 }
@@ -357,10 +363,10 @@ impl RotationFloat for f64 {
 /// - `ROUND_OFF_STEP`: f64 stops at 1e-15 ≈ 4.5 ulp of λ; 4.5 ulp in f32 is 5.4e-7.
 /// - `TOLERANCE`: f64 asks for a left-over error of 1e-16 ≈ 0.9 u; f32 the same 0.9 u, 5.4e-8.
 /// - `MIN_GAPS`: the adjugate column's relative error is about ε_P/P′² + ε/P′, where ε_P ≈ 10 u
-///   is the round-off of evaluating P (terms up to λ⁴ ≈ 9 at ‖A‖ = 1) and moves λ by ε_P/P′.
-///   f64's 1e-6 keeps that near 1e-3 at worst; in f32 the same 1e-3 needs P′² ≥ 6e-4, so
-///   P′ ≥ 0.025, and 0.05 halves it again. P′ = 8(σ2+σ3)(σ1+σ3)(σ1+σ2) ≥ 0.05 holds but for
-///   nearly collinear regions (σ2 + σ3 ≲ 0.01 ‖A‖), which go to f64.
+///   is the round-off of evaluating P (terms up to λ⁴ ≈ 9 at ‖A‖ = 1), which moves λ by
+///   ε_P/P′. f32 keeps it at 1e-4 (half the f32 path's budget of 0.01 mm on a 50 mm heart):
+///   P′² ≥ 6e-7 / 1e-4, P′ ≥ 0.08, so 0.1. P′ = 8(σ2+σ3)(σ1+σ3)(σ1+σ2) at ‖A‖ = 1, det A > 0
+///   is below 0.1 only for nearly collinear regions (σ2 + σ3 ≲ 0.01), which go to f64.
 /// - `NORM2_RANGE`: ‖A‖² summed in f32 neither overflows (3.4e38) nor loses digits to
 ///   subnormals (1.2e-38) with 8 orders to spare either side.
 ///
@@ -372,7 +378,7 @@ impl RotationFloat for f64 {
 impl RotationFloat for f32 {
     const ROUND_OFF_STEP: f32 = 5.4e-7;
     const TOLERANCE: f32 = 5.4e-8;
-    const MIN_GAPS: f32 = 0.05;
+    const MIN_GAPS: f32 = 0.1;
     const NORM2_RANGE: (f32, f32) = (1e-30, 1e30);
 
     #[inline(always)]
@@ -637,6 +643,133 @@ mod tests {
                 for angle in [1e-3, -1e-3] {
                     let perturbed = mat_mul(&rot(axis, angle), &r);
                     assert!(objective(&perturbed, &a) <= best + 1e-12);
+                }
+            }
+        }
+    }
+
+    /// The f32 lane rotation of W matrices (rounded to f32), widened back for checking.
+    fn rotations_f32<const W: usize>(a: &[Mat3], guess: f32) -> ([Mat3; W], [f32; W]) {
+        let lanes: [[Lanes<f32, W>; 3]; 3] =
+            std::array::from_fn(|i| std::array::from_fn(|j| Lanes(std::array::from_fn(|l| a[l][i][j] as f32))));
+        let (r, e) = nearest_rotations_lanes(&lanes, [guess; W]);
+        (std::array::from_fn(|l| lane(&r, l).map(|row| row.map(f64::from))), e)
+    }
+
+    fn random_matrices(seed: u64, count: usize) -> Vec<Mat3> {
+        let mut next = uniform(seed);
+        (0..count)
+            .map(|_| {
+                [
+                    [next(), next(), next()],
+                    [next(), next(), next()],
+                    [next(), next(), next()],
+                ]
+            })
+            .collect()
+    }
+
+    /// Orthonormal with det +1 to f32 round-off: the quaternion is unit to a few u = 2⁻²⁴ ≈
+    /// 6e-8 after its f32 normalisation and RᵀR − I inherits about twice that plus R's own
+    /// rounding (1.1e-6 seen); 4e-6 allows 64 u.
+    fn assert_rotation_f32(r: &Mat3) {
+        let rtr = mat_mul(&transpose(r), r);
+        for i in 0..3 {
+            for j in 0..3 {
+                let e = if i == j { 1.0 } else { 0.0 };
+                assert!((rtr[i][j] - e).abs() < 4e-6, "not orthonormal: {r:?}");
+            }
+        }
+        assert!((det(r) - 1.0).abs() < 4e-6, "det {}", det(r));
+    }
+
+    #[test]
+    fn f32_lanes_give_proper_rotations_for_any_input() {
+        let mut a = random_matrices(0x5851F42D4C957F2D, 4000);
+        // Reflections, rank 0–2, both ends of the f32 range, non-finite.
+        a.extend([
+            [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+            [[1.0, 2.0, 0.0], [2.0, 4.0, 0.0], [0.0, 0.0, 0.0]],
+            [[0.0; 3]; 3],
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]],
+            [[1e-20, 0.0, 0.0], [0.0, -3e-20, 0.0], [0.0, 0.0, 2e-20]],
+            [[1e-40, 0.0, 0.0], [0.0, 1e-40, 0.0], [0.0, 0.0, 0.0]],
+            [[3e18, 1e18, 0.0], [0.0, 2e18, 0.0], [0.0, 0.0, -1e18]],
+            [[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            [[f64::INFINITY, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        ]);
+        for chunk in a.chunks_exact(8) {
+            for r in rotations_f32::<8>(chunk, f32::NAN).0 {
+                assert_rotation_f32(&r);
+            }
+        }
+    }
+
+    #[test]
+    fn f32_lanes_follow_the_f64_rotation() {
+        // Random matrices and nearly collinear ones (σ2, σ3 down to 1e-3 of σ1, where the
+        // top eigenvalue's gaps shrink towards `MIN_GAPS`).
+        let mut a = random_matrices(0x2545F4914F6CDD1D, 2000);
+        let mut next = uniform(7);
+        for k in 0..400 {
+            let thin = 10f64.powf(-3.0 * (k as f64 / 400.0));
+            let stretch = [
+                [1.0, 0.0, 0.0],
+                [0.0, thin * next().abs(), 0.0],
+                [0.0, 0.0, thin * next().abs()],
+            ];
+            let r0 = rot([next(), next(), next()], 3.0 * next());
+            a.push(mat_mul(
+                &r0,
+                &mat_mul(&stretch, &transpose(&rot([next(), 1.0, next()], next()))),
+            ));
+        }
+        let mut worst: f64 = 0.0;
+        for chunk in a.chunks_exact(4) {
+            let (r32, _) = rotations_f32::<4>(chunk, f32::NAN);
+            for (m, r) in chunk.iter().zip(&r32) {
+                // The reference rotates the same (rounded) input in f64.
+                let r64 = nearest_rotation(&m.map(|row| row.map(|x| x as f32 as f64)));
+                for i in 0..3 {
+                    for j in 0..3 {
+                        worst = worst.max((r[i][j] - r64[i][j]).abs());
+                    }
+                }
+            }
+        }
+        // Well-conditioned rotations agree to ~2e-7 (f32 round-off); at the gap threshold
+        // `MIN_GAPS` = 0.1 the error model gives ε_P/P′² ≈ 1e-4, its constant ε_P ≈ 10 u known
+        // to a factor of about 2: 2.5e-4 (1.6e-4 seen over these matrices).
+        assert!(worst < 2.5e-4, "worst entry difference {worst:e}");
+    }
+
+    #[test]
+    fn f32_lanes_do_not_depend_on_the_width() {
+        let a = random_matrices(0x9E3779B97F4A7C15, 16 * 64);
+        for chunk in a.chunks_exact(16) {
+            let (r16, e16) = rotations_f32::<16>(chunk, 1.2);
+            for (k, part) in chunk.chunks_exact(4).enumerate() {
+                let (r4, e4) = rotations_f32::<4>(part, 1.2);
+                assert_eq!(r4[..], r16[4 * k..4 * k + 4]);
+                assert_eq!(e4.map(f32::to_bits)[..], e16.map(f32::to_bits)[4 * k..4 * k + 4]);
+            }
+        }
+    }
+
+    #[test]
+    fn f32_lanes_maximise_the_objective_against_perturbations() {
+        for chunk in random_matrices(0x853C49E6748FEA9B, 2000).chunks_exact(8) {
+            let (r32, _) = rotations_f32::<8>(chunk, f32::NAN);
+            for (a, r) in chunk.iter().zip(&r32) {
+                let best = objective(r, a);
+                for axis in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0, 1.0]] {
+                    for angle in [1e-2, -1e-2] {
+                        // A 1e-2 turn costs at least ~1e-4 × the gap of tr(RᵀA) unless the
+                        // optimum is flat; f32 round-off of R costs ~1e-6 (‖A‖ ≤ 3).
+                        let perturbed = mat_mul(&rot(axis, angle), r);
+                        assert!(objective(&perturbed, a) <= best + 1e-5, "{a:?}");
+                    }
                 }
             }
         }

@@ -28,7 +28,12 @@ pub(super) struct RegionFit<F> {
 impl<F: Float> RegionFit<F> {
     /// The fit of lane `l` of a group's L and o.
     #[inline(always)]
-    fn of_lane<const W: usize>(linear: &[[Lanes<F, W>; 3]; 3], offset: &[Lanes<F, W>; 3], l: usize, eigenvalue: F) -> Self {
+    fn of_lane<const W: usize>(
+        linear: &[[Lanes<F, W>; 3]; 3],
+        offset: &[Lanes<F, W>; 3],
+        l: usize,
+        eigenvalue: F,
+    ) -> Self {
         let mut map = [F::default(); 12];
         for a in 0..3 {
             for b in 0..3 {
