@@ -121,6 +121,18 @@ impl<T: Scalar, const W: usize> Neg for Lanes<T, W> {
     }
 }
 
+impl<T: Scalar, const W: usize> Lanes<T, W> {
+    /// √x per lane.
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        let mut out = self.0;
+        for x in out.iter_mut() {
+            *x = x.sqrt();
+        }
+        Lanes(out)
+    }
+}
+
 /// Lane `l` of a matrix of lanes.
 #[inline(always)]
 pub fn lane<T: Scalar, const W: usize, const R: usize, const C: usize>(

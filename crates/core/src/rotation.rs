@@ -252,6 +252,31 @@ fn newton_start((e2, e3, e4): (f64, f64, f64), guess: f64) -> f64 {
     }
 }
 
+/// `newton_start` on W lanes, the same operations and tests as selects.
+#[inline(always)]
+fn newton_starts<const W: usize>(
+    (e2, e3, e4): (Lanes<f64, W>, Lanes<f64, W>, Lanes<f64, W>),
+    guess: Lanes<f64, W>,
+) -> Lanes<f64, W> {
+    let splat = Lanes::<f64, W>::splat;
+    let nudged = guess + splat(1e-4);
+    let mut x = nudged;
+    for l in 0..W {
+        // `min` as f64::min: a NaN guess gives the bound.
+        let g = nudged.0[l];
+        x.0[l] = if g < SPECTRAL_BOUND { g } else { SPECTRAL_BOUND };
+    }
+    let p = ((x * x + e2) * x - e3) * x + e4;
+    let dp = (splat(4.0) * x * x + splat(2.0) * e2) * x - e3;
+    let ddp = splat(12.0) * x * x + splat(2.0) * e2;
+    let mut start = x;
+    for l in 0..W {
+        let proven = (x.0[l] > 0.0) & (p.0[l] > 0.0) & (dp.0[l] > 0.0) & (ddp.0[l] > 0.0);
+        start.0[l] = if proven { x.0[l] } else { SPECTRAL_BOUND };
+    }
+    start
+}
+
 /// `1/‖A‖_F` for a usable A, None for a zero or non-finite one. Outside the range where
 /// squaring is safe the norm is taken of A scaled by its largest entry, so that it neither
 /// overflows nor underflows at any magnitude.
@@ -318,8 +343,9 @@ pub trait RotationFloat: Scalar {
     const MIN_GAPS: Self;
     /// ‖A‖² strictly inside this range is normalised by 1/√‖A‖² directly.
     const NORM2_RANGE: (Self, Self);
-    /// A Newton start at or above the top eigenvalue, from the lane's coefficients and guess.
-    fn newton_start(coefficients: (Self, Self, Self), guess: Self) -> Self;
+    /// Newton starts at or above the top eigenvalue of each lane, from its coefficients and
+    /// guess: `newton_start` packed.
+    fn newton_starts<const W: usize>(coefficients: (Lanes<Self, W>, Lanes<Self, W>, Lanes<Self, W>), guess: [Self; W]) -> Lanes<Self, W>;
     /// The quaternion and eigenvalue of a lane outside the fast path: `a` its moment, `n` its
     /// normalised Horn matrix and `lambda` its Newton result where `normalised`.
     fn unresolved(
@@ -341,8 +367,8 @@ impl RotationFloat for f64 {
     const NORM2_RANGE: (f64, f64) = (1e-280, 1e280);
 
     #[inline(always)]
-    fn newton_start(coefficients: (f64, f64, f64), guess: f64) -> f64 {
-        newton_start(coefficients, guess)
+    fn newton_starts<const W: usize>(coefficients: (Lanes<f64, W>, Lanes<f64, W>, Lanes<f64, W>), guess: [f64; W]) -> Lanes<f64, W> {
+        newton_starts(coefficients, Lanes(guess))
     }
 
     fn unresolved(_: &Mat3, n: &Mat4, lambda: f64, _: f64, normalised: bool) -> ([f64; 4], f64) {
@@ -382,14 +408,23 @@ impl RotationFloat for f32 {
     const NORM2_RANGE: (f32, f32) = (1e-30, 1e30);
 
     #[inline(always)]
-    fn newton_start((e2, e3, e4): (f32, f32, f32), guess: f32) -> f32 {
-        let upper = newton_start((e2 as f64, e3 as f64, e4 as f64), guess as f64);
-        let rounded = upper as f32;
-        if (rounded as f64) < upper {
-            rounded.next_up()
-        } else {
-            rounded
+    fn newton_starts<const W: usize>((e2, e3, e4): (Lanes<f32, W>, Lanes<f32, W>, Lanes<f32, W>), guess: [f32; W]) -> Lanes<f32, W> {
+        let wide = |x: [f32; W]| {
+            let mut out = [0.0; W];
+            for l in 0..W {
+                out[l] = f64::from(x[l]);
+            }
+            Lanes(out)
+        };
+        let upper = newton_starts((wide(e2.0), wide(e3.0), wide(e4.0)), wide(guess));
+        let mut start = [0.0f32; W];
+        for l in 0..W {
+            let rounded = upper.0[l] as f32;
+            // The next f32 up (the start is positive and finite), if rounding went below.
+            let up = f32::from_bits(rounded.to_bits() + 1);
+            start[l] = if f64::from(rounded) < upper.0[l] { up } else { rounded };
         }
+        Lanes(start)
     }
 
     fn unresolved(a: &[[f32; 3]; 3], _: &[[f32; 4]; 4], _: f32, guess: f32, _: bool) -> ([f32; 4], f32) {
@@ -413,11 +448,13 @@ fn normalisers<T: RotationFloat, const W: usize>(a: &[[Lanes<T, W>; 3]; 3]) -> [
         }
     }
     let (low, high) = T::NORM2_RANGE;
+    // Packed, then kept per lane where in range: the same 1/√ of each lane.
+    let fast = Lanes::<T, W>::splat(1.0) / norm2.sqrt();
     let mut inv = [None; W];
     for (l, x) in inv.iter_mut().enumerate() {
         let n2 = norm2.0[l];
         *x = if n2 > low && n2 < high {
-            Some(T::splat(1.0) / n2.sqrt())
+            Some(fast.0[l])
         } else {
             T::slow_normaliser(&lane(a, l))
         };
@@ -478,11 +515,7 @@ pub fn nearest_rotations_lanes<T: RotationFloat, const W: usize>(
     }
     let n = horn_matrix(&an);
     let coefficients = characteristic(&an, &n);
-    let (e2, e3, e4) = coefficients;
-    let mut lambda = Lanes::<T, W>::splat(0.0);
-    for l in 0..W {
-        lambda.0[l] = T::newton_start((e2.0[l], e3.0[l], e4.0[l]), guess[l]);
-    }
+    let mut lambda = T::newton_starts(coefficients, guess);
     let mut gaps = Lanes::<T, W>::splat(0.0);
     let mut active = [true; W];
     // All chains step together (packed, their divisions overlapped); a finished lane keeps its
