@@ -345,7 +345,10 @@ pub trait RotationFloat: Scalar {
     const NORM2_RANGE: (Self, Self);
     /// Newton starts at or above the top eigenvalue of each lane, from its coefficients and
     /// guess: `newton_start` packed.
-    fn newton_starts<const W: usize>(coefficients: (Lanes<Self, W>, Lanes<Self, W>, Lanes<Self, W>), guess: [Self; W]) -> Lanes<Self, W>;
+    fn newton_starts<const W: usize>(
+        coefficients: (Lanes<Self, W>, Lanes<Self, W>, Lanes<Self, W>),
+        guess: [Self; W],
+    ) -> Lanes<Self, W>;
     /// The quaternion and eigenvalue of a lane outside the fast path: `a` its moment, `n` its
     /// normalised Horn matrix and `lambda` its Newton result where `normalised`.
     fn unresolved(
@@ -367,7 +370,10 @@ impl RotationFloat for f64 {
     const NORM2_RANGE: (f64, f64) = (1e-280, 1e280);
 
     #[inline(always)]
-    fn newton_starts<const W: usize>(coefficients: (Lanes<f64, W>, Lanes<f64, W>, Lanes<f64, W>), guess: [f64; W]) -> Lanes<f64, W> {
+    fn newton_starts<const W: usize>(
+        coefficients: (Lanes<f64, W>, Lanes<f64, W>, Lanes<f64, W>),
+        guess: [f64; W],
+    ) -> Lanes<f64, W> {
         newton_starts(coefficients, Lanes(guess))
     }
 
@@ -408,7 +414,10 @@ impl RotationFloat for f32 {
     const NORM2_RANGE: (f32, f32) = (1e-30, 1e30);
 
     #[inline(always)]
-    fn newton_starts<const W: usize>((e2, e3, e4): (Lanes<f32, W>, Lanes<f32, W>, Lanes<f32, W>), guess: [f32; W]) -> Lanes<f32, W> {
+    fn newton_starts<const W: usize>(
+        (e2, e3, e4): (Lanes<f32, W>, Lanes<f32, W>, Lanes<f32, W>),
+        guess: [f32; W],
+    ) -> Lanes<f32, W> {
         let wide = |x: [f32; W]| {
             let mut out = [0.0; W];
             for l in 0..W {

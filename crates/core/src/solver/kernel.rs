@@ -5,6 +5,7 @@
 
 use super::groups::RegionGroups;
 use super::{blend_weights, rest_centres, Setup};
+use crate::contraction::fiber_scaling;
 use crate::lanes::{Lanes, Real};
 #[cfg(test)]
 use crate::linalg::Mat3;
@@ -81,30 +82,29 @@ pub(super) struct Kernel<F> {
     /// The regions and weights again, lane-major for the moment gather.
     pub(super) groups: RegionGroups<F>,
     pub(super) fits: Vec<RegionFit<F>>,
-    /// The shape y the next matching reads, and the blended goals it produces.
+    /// 1 / Σ_i w_i^r per region.
+    inv_weight_sum: Vec<F>,
+    /// (k, t) of T_r = k d dᵀ + t I per region for the current frame.
+    pub(super) scalings: Vec<[F; 2]>,
+    /// The shape y the next matching reads, and the blended goals it produces; after the
+    /// iterations `goal` is free, the scratch of the steps that follow them.
     pub(super) shape: Vec<Vec3F<F>>,
     pub(super) goal: Vec<Vec3F<F>>,
-}
-
-/// Read-only inputs of one matching pass.
-#[derive(Clone, Copy)]
-struct Inputs<'a> {
-    setup: &'a Setup,
-    /// (k, t) of T_r = k d dᵀ + t I per region.
-    scalings: &'a [[f64; 2]],
 }
 
 impl<F: Float> Kernel<F> {
     /// `weights` are w_i^r in the CSR order of the regions.
     pub(super) fn new(setup: &Setup, weights: &[f64]) -> Self {
         let n = setup.rest.len();
-        let (_, rest_centre) = rest_centres(&setup.regions, weights, &setup.rest);
+        let (inv_weight_sum, rest_centre) = rest_centres(&setup.regions, weights, &setup.rest);
         Kernel {
             rest: setup.rest.iter().map(|&x| vec3_of(x)).collect(),
             rest_centre: rest_centre.into_iter().map(vec3_of).collect(),
             blend: blend_weights(&setup.regions, weights).into_iter().map(F::of).collect(),
             groups: RegionGroups::new(&setup.regions, weights),
             fits: vec![RegionFit::default(); n],
+            inv_weight_sum: inv_weight_sum.into_iter().map(F::of).collect(),
+            scalings: vec![[F::of(0.0), F::of(1.0)]; n],
             shape: vec![[F::default(); 3]; n],
             goal: vec![[F::default(); 3]; n],
         }
@@ -113,7 +113,8 @@ impl<F: Float> Kernel<F> {
     pub(super) fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         let n = self.rest.len();
-        n * (4 * size_of::<Vec3F<F>>() + size_of::<RegionFit<F>>())
+        // rest, rest centres, shape, goal; fits; inverse weight sums and scalings.
+        n * (4 * size_of::<Vec3F<F>>() + size_of::<RegionFit<F>>() + size_of::<[F; 3]>())
             + self.blend.len() * size_of::<F>()
             + self.groups.memory_bytes()
     }
@@ -122,7 +123,6 @@ impl<F: Float> Kernel<F> {
     pub(super) fn iterate(
         &mut self,
         setup: &Setup,
-        scalings: &[[f64; 2]],
         positions: &[Vec3],
         iterations: usize,
         (pool, isa): (&Pool, Isa),
@@ -131,9 +131,8 @@ impl<F: Float> Kernel<F> {
         for (y, &x) in self.shape.iter_mut().zip(positions) {
             *y = vec3_of(x);
         }
-        let inputs = Inputs { setup, scalings };
         for _ in 0..iterations {
-            self.match_regions(inputs, pool, isa);
+            self.match_regions(setup, pool, isa);
             self.blend_goals(&setup.regions, pool, isa);
             std::mem::swap(&mut self.shape, &mut self.goal);
         }
@@ -144,22 +143,34 @@ impl<F: Float> Kernel<F> {
 
     /// One matching pass from `shape` on one thread, for the tests.
     #[cfg(test)]
-    pub(super) fn match_regions_at(&mut self, setup: &Setup, scalings: &[[f64; 2]], isa: Isa) {
-        self.match_regions(Inputs { setup, scalings }, &Pool::new(1).expect("one thread"), isa);
+    pub(super) fn match_regions_at(&mut self, setup: &Setup, isa: Isa) {
+        self.match_regions(setup, &Pool::new(1).expect("one thread"), isa);
+    }
+
+    /// T_r = k d dᵀ + t I (eq. 2) as (k, t) per region; the nine entries are rebuilt inside
+    /// the region loop, which is cheaper than keeping them in memory.
+    pub(super) fn set_scalings(&mut self, contraction: &[f64], max_contraction: f64) {
+        for (kt, &c) in self.scalings.iter_mut().zip(contraction) {
+            let s = fiber_scaling(c, max_contraction);
+            // As contraction_tensor computes them.
+            let transverse = 1.0 / s.sqrt();
+            *kt = [F::of(s - transverse), F::of(transverse)];
+        }
     }
 
     /// Eq. 3–6 for every region, from the current `shape`, four regions (one group) at a time.
-    fn match_regions(&mut self, inputs: Inputs<'_>, pool: &Pool, isa: Isa) {
+    fn match_regions(&mut self, setup: &Setup, pool: &Pool, isa: Isa) {
         let this = KernelView {
+            fibers: &setup.fibers,
             rest: &self.rest,
             rest_centre: &self.rest_centre,
+            inv_weight_sum: &self.inv_weight_sum,
+            scalings: &self.scalings,
             groups: &self.groups,
             shape: &self.shape,
         };
-        // CHUNK is a multiple of LANES, so every chunk starts at a group boundary.
-        pool.for_chunks(&mut self.fits, |first, out| {
-            match_chunk::<F>(isa, this, inputs, first, out)
-        });
+        // CHUNK is a multiple of MAX_LANES, so every chunk starts at a group boundary.
+        pool.for_chunks(&mut self.fits, |first, out| match_chunk::<F>(isa, this, first, out));
     }
 
     fn blend_goals(&mut self, regions: &Regions, pool: &Pool, isa: Isa) {
@@ -175,8 +186,11 @@ impl<F: Float> Kernel<F> {
 
 /// The parts of a kernel one matching pass reads.
 struct KernelView<'a, F> {
+    fibers: &'a [Vec3],
     rest: &'a [Vec3F<F>],
     rest_centre: &'a [Vec3F<F>],
+    inv_weight_sum: &'a [F],
+    scalings: &'a [[F; 2]],
     groups: &'a RegionGroups<F>,
     shape: &'a [Vec3F<F>],
 }
@@ -205,7 +219,7 @@ impl<F> Copy for BlendView<'_, F> {}
 
 dispatch_wide! {
     /// `match_chunk_body` at the level `isa`, in groups of that level's width.
-    fn match_chunk => match_chunk_body(k: KernelView<'_, F>, inputs: Inputs<'_>, first: usize, out: &mut [RegionFit<F>])
+    fn match_chunk => match_chunk_body(k: KernelView<'_, F>, first: usize, out: &mut [RegionFit<F>])
 }
 
 dispatch! {
@@ -215,25 +229,19 @@ dispatch! {
 
 /// The fits of the regions `first..first + out.len()` (whole groups of W regions), in `F`.
 #[inline(always)]
-fn match_chunk_body<F: Float, const W: usize>(
-    k: KernelView<'_, F>,
-    inputs: Inputs<'_>,
-    first: usize,
-    out: &mut [RegionFit<F>],
-) {
-    let s = inputs.setup;
+fn match_chunk_body<F: Float, const W: usize>(k: KernelView<'_, F>, first: usize, out: &mut [RegionFit<F>]) {
     let splat = Lanes::<F, W>::splat;
     // Plain loops throughout: `from_fn` and `map` here were left as out-of-line calls.
     for (j, group) in out.chunks_mut(W).enumerate() {
         let g = first / W + j;
         let (mut anchor, mut c0) = ([[F::default(); 3]; W], [[F::default(); 3]; W]);
-        let (mut fibers, mut scalings) = ([[0.0; 3]; W], [[0.0; 2]; W]);
+        let (mut fibers, mut scalings) = ([[0.0; 3]; W], [[F::default(); 2]; W]);
         let (mut guesses, mut inv_weight_sum) = ([F::splat(f64::NAN); W], splat(0.0));
         for l in 0..W {
             let r = k.groups.region::<W>(g, l);
             (anchor[l], c0[l]) = (k.shape[r], k.rest_centre[r]);
-            (fibers[l], scalings[l]) = (s.fibers[r], inputs.scalings[r]);
-            inv_weight_sum.0[l] = F::of(s.inv_weight_sum[r]);
+            (fibers[l], scalings[l]) = (k.fibers[r], k.scalings[r]);
+            inv_weight_sum.0[l] = k.inv_weight_sum[r];
             if let Some(fit) = group.get(l) {
                 guesses[l] = fit.eigenvalue;
             }
@@ -283,16 +291,16 @@ fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Vec3
 }
 
 /// `contraction_tensor` of W regions in lanes from their (k, t), with the same operations in
-/// the same order (in `F`, from k, t and d rounded to `F`).
+/// the same order (in `F`, from d rounded to `F`).
 #[inline(always)]
 pub(super) fn tensor_lanes<F: Float, const W: usize>(
     fibers: [Vec3; W],
-    scalings: [[f64; 2]; W],
+    scalings: [[F; 2]; W],
 ) -> [[Lanes<F, W>; 3]; 3] {
     let zero = Lanes::<F, W>::splat(0.0);
     let (mut k, mut transverse, mut d) = (zero, zero, [zero; 3]);
     for l in 0..W {
-        (k.0[l], transverse.0[l]) = (F::of(scalings[l][0]), F::of(scalings[l][1]));
+        (k.0[l], transverse.0[l]) = (scalings[l][0], scalings[l][1]);
         for i in 0..3 {
             d[i].0[l] = F::of(fibers[l][i]);
         }

@@ -3,7 +3,6 @@
 
 #[cfg(test)]
 use crate::contraction::contraction_tensor;
-use crate::contraction::fiber_scaling;
 use crate::error::{input, CoreError};
 #[cfg(test)]
 use crate::lanes::LANES;
@@ -96,8 +95,6 @@ struct Setup {
     regions: Regions,
     /// The weight model: w_i^r is recomputed where needed rather than kept (8 B per pair).
     model: WeightModel,
-    /// 1 / Σ_i w_i^r per region.
-    inv_weight_sum: Vec<f64>,
     boundary: Boundary,
     rest_volume: f64,
 }
@@ -133,8 +130,6 @@ pub struct Solver {
     /// None until forces are set (most models have none: 24 B per vertex saved).
     forces: Option<Vec<Vec3>>,
     fixed: Vec<FixedAxes>,
-    /// (k, t) of T_r = k d dᵀ + t I for the current frame.
-    scalings: Vec<[f64; 2]>,
     kernel: Kernels,
     isa: Isa,
     /// g^M, then the corrected goal; `goal` is scratch of the steps after the iterations.
@@ -161,7 +156,6 @@ impl Solver {
         let fibers: Vec<Vec3> = fibers.iter().map(|&d| scale(d, 1.0 / norm(d))).collect();
         let regions = Regions::from_tets(n, tets)?;
         let weights = region_weights(&regions, rest, &fibers, masses, model);
-        let (inv_weight_sum, _) = rest_centres(&regions, &weights, rest);
         let boundary = Boundary::from_tets(n, tets);
         let rest_volume = tissue_volume(rest, tets);
         let pool = Pool::new(threads).map_err(CoreError::Input)?;
@@ -171,7 +165,6 @@ impl Solver {
             masses: masses.to_vec(),
             regions,
             model,
-            inv_weight_sum,
             boundary,
             rest_volume,
         };
@@ -184,7 +177,6 @@ impl Solver {
             velocities: vec![[0.0; 3]; n],
             forces: None,
             fixed: vec![0; n],
-            scalings: vec![[0.0, 1.0]; n],
             shape: vec![[0.0; 3]; n],
             goal: vec![[0.0; 3]; n],
             supports: None,
@@ -259,9 +251,8 @@ impl Solver {
         // rest, fibers; positions, velocities, goal, shape; forces where set.
         let vectors = (6 + usize::from(self.forces.is_some())) * size_of::<Vec3>();
         let per_vertex = vectors
-            + size_of::<f64>() * 2 // masses, inverse weight sums
-            + size_of::<FixedAxes>()
-            + size_of::<[f64; 2]>(); // tensor scalings
+            + size_of::<f64>() // masses
+            + size_of::<FixedAxes>();
         let pairs = s.regions.members.len() * size_of::<u32>();
         let kernel = match &self.kernel {
             Kernels::F32(k) => k.memory_bytes(),
@@ -328,11 +319,11 @@ impl Solver {
             ));
         }
         self.update_scalings(contraction, params.max_contraction);
-        let (setup, scalings, positions) = (&self.setup, &self.scalings, &self.positions);
+        let (setup, positions) = (&self.setup, &self.positions);
         let (iterations, run) = (params.stiffness_iterations, (&self.pool, self.isa));
         match &mut self.kernel {
-            Kernels::F32(k) => k.iterate(setup, scalings, positions, iterations, run, &mut self.shape),
-            Kernels::F64(k) => k.iterate(setup, scalings, positions, iterations, run, &mut self.shape),
+            Kernels::F32(k) => k.iterate(setup, positions, iterations, run, &mut self.shape),
+            Kernels::F64(k) => k.iterate(setup, positions, iterations, run, &mut self.shape),
         }
         // `shape` now holds g^M; its change is made momentum-free, the supports hold it, then
         // the rest of the boundary corrects the volume.
@@ -347,14 +338,11 @@ impl Solver {
         self.integrate(params)
     }
 
-    /// T_r = k d dᵀ + t I (eq. 2) as (k, t) per region; the nine entries are rebuilt inside
-    /// the region loop, which is cheaper than keeping them in memory.
+    /// The contraction tensors of this frame, kept in the kernel's precision.
     fn update_scalings(&mut self, contraction: &[f64], max_contraction: f64) {
-        for (kt, &c) in self.scalings.iter_mut().zip(contraction) {
-            let s = fiber_scaling(c, max_contraction);
-            // As contraction_tensor computes them.
-            let transverse = 1.0 / s.sqrt();
-            *kt = [s - transverse, transverse];
+        match &mut self.kernel {
+            Kernels::F32(k) => k.set_scalings(contraction, max_contraction),
+            Kernels::F64(k) => k.set_scalings(contraction, max_contraction),
         }
     }
 
@@ -463,7 +451,8 @@ fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3)
             }
         }
     }
-    let centre = add(anchor, scale(sum, s.inv_weight_sum[r]));
+    let inv_weight_sum = rest_centres(&s.regions, &weights, &s.rest).0[r];
+    let centre = add(anchor, scale(sum, inv_weight_sum));
     (mat_mul(&m, tensor), centre)
 }
 

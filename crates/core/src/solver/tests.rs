@@ -1,4 +1,5 @@
 use super::*;
+use crate::contraction::fiber_scaling;
 use crate::linalg::{det, transpose};
 use crate::rotation::quaternion_to_matrix;
 
@@ -329,7 +330,7 @@ fn lane_groups_match_the_one_region_reference_bit_for_bit() {
         // Cold starts, as the reference's.
         k.fits.fill(RegionFit::default());
         k.shape.copy_from_slice(&twisted);
-        k.match_regions_at(&s.setup, &s.scalings, isa);
+        k.match_regions_at(&s.setup, isa);
         for r in 0..n {
             let t = contraction_tensor(s.setup.fibers[r], fiber_scaling(c[r], 0.4));
             let reference = match_region(&s.setup, &twisted, &t, r, f64::NAN);
