@@ -52,7 +52,9 @@ impl RigidFrame {
     }
 
     /// field_i −= a + ω × (x_i − c) with a = Σ m f / Σ m, ω = I⁻¹ Σ m (x − c) × f: afterwards
-    /// Σ m f = 0 and Σ m (x − c) × f = 0.
+    /// Σ m f = 0 and Σ m (x − c) × f = 0. (The solver does the same with `rigid_part` and
+    /// `rigid_velocity` on a field of either precision; this is the form the tests check.)
+    #[cfg(test)]
     pub(crate) fn remove_rigid(&self, x: &[Vec3], masses: &[f64], field: &mut [Vec3]) {
         let motion = self.rigid_part(x, masses, |i| field[i]);
         self.subtract(x, motion, field);
@@ -72,10 +74,16 @@ impl RigidFrame {
     }
 
     /// out_i −= a + ω × (x_i − c).
-    pub(crate) fn subtract(&self, x: &[Vec3], (shift, spin): (Vec3, Vec3), out: &mut [Vec3]) {
+    pub(crate) fn subtract(&self, x: &[Vec3], motion: (Vec3, Vec3), out: &mut [Vec3]) {
         for (&p, o) in x.iter().zip(out.iter_mut()) {
-            *o = sub(*o, add(shift, cross(spin, sub(p, self.centre))));
+            *o = sub(*o, self.rigid_velocity(p, motion));
         }
+    }
+
+    /// a + ω × (p − c), the rigid field (a, ω) at p.
+    #[inline]
+    pub(crate) fn rigid_velocity(&self, p: Vec3, (shift, spin): (Vec3, Vec3)) -> Vec3 {
+        add(shift, cross(spin, sub(p, self.centre)))
     }
 }
 

@@ -3,6 +3,7 @@
 //! α that solves V(g + α u) = V0.
 
 use crate::linalg::{add, cross, dot, scale, tet_volume, Vec3};
+use crate::precision::{vec3_to_f64, Float, Vec3F};
 
 /// The outward boundary triangles of a positively oriented tetrahedral mesh, and for every
 /// vertex the faces it lies on (CSR), for the gather of ∂V/∂y.
@@ -75,11 +76,12 @@ impl Boundary {
     }
 
     /// Coefficients of the cubic V(g + α u) = a0 + a1 α + a2 α² + a3 α³, summed in face order.
-    pub fn volume_cubic(&self, g: &[Vec3], u: &[Vec3]) -> [f64; 4] {
+    /// `u` in either precision (widened exactly).
+    pub fn volume_cubic<F: Float>(&self, g: &[Vec3], u: &[Vec3F<F>]) -> [f64; 4] {
         let mut a = [0.0; 4];
         for f in &self.faces {
             let [p0, p1, p2] = f.map(|v| g[v as usize]);
-            let [u0, u1, u2] = f.map(|v| u[v as usize]);
+            let [u0, u1, u2] = f.map(|v| vec3_to_f64(u[v as usize]));
             a[0] += dot(p0, cross(p1, p2));
             a[1] += dot(u0, cross(p1, p2)) + dot(p0, cross(u1, p2)) + dot(p0, cross(p1, u2));
             a[2] += dot(p0, cross(u1, u2)) + dot(u0, cross(p1, u2)) + dot(u0, cross(u1, p2));

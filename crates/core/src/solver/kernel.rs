@@ -141,6 +141,11 @@ impl<F: Float> Kernel<F> {
         }
     }
 
+    /// The buffer the iterations leave free until the next frame, for the steps after them.
+    pub(super) fn scratch(&mut self) -> &mut [Vec3F<F>] {
+        &mut self.goal
+    }
+
     /// One matching pass from `shape` on one thread, for the tests.
     #[cfg(test)]
     pub(super) fn match_regions_at(&mut self, setup: &Setup, isa: Isa) {

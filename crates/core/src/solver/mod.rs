@@ -11,7 +11,7 @@ use crate::linalg::{add, is_finite3, norm, scale, sub, tet_volume, Vec3};
 use crate::linalg::{mat_mul, mat_vec, Mat3};
 use crate::momentum::RigidFrame;
 use crate::parallel::Pool;
-use crate::precision::{Isa, Precision};
+use crate::precision::{vec3_of, vec3_to_f64, Float, Isa, Precision, Vec3F};
 use crate::regions::Regions;
 #[cfg(test)]
 use crate::rotation::nearest_rotation_warm;
@@ -132,9 +132,9 @@ pub struct Solver {
     fixed: Vec<FixedAxes>,
     kernel: Kernels,
     isa: Isa,
-    /// g^M, then the corrected goal; `goal` is scratch of the steps after the iterations.
+    /// g^M, then the corrected goal (the scratch of the steps after the iterations is the
+    /// kernel's free buffer).
     shape: Vec<Vec3>,
-    goal: Vec<Vec3>,
     supports: Option<Supports>,
     pool: Pool,
 }
@@ -178,7 +178,6 @@ impl Solver {
             forces: None,
             fixed: vec![0; n],
             shape: vec![[0.0; 3]; n],
-            goal: vec![[0.0; 3]; n],
             supports: None,
             pool,
         })
@@ -248,8 +247,8 @@ impl Solver {
         use std::mem::size_of;
         let s = &self.setup;
         let n = self.n_vertices();
-        // rest, fibers; positions, velocities, goal, shape; forces where set.
-        let vectors = (6 + usize::from(self.forces.is_some())) * size_of::<Vec3>();
+        // rest, fibers; positions, velocities, shape; forces where set.
+        let vectors = (5 + usize::from(self.forces.is_some())) * size_of::<Vec3>();
         let per_vertex = vectors
             + size_of::<f64>() // masses
             + size_of::<FixedAxes>();
@@ -333,7 +332,18 @@ impl Solver {
             s.apply(&mut self.shape, &self.pool);
         }
         if params.volume_preservation {
-            self.correct_volume(&frame);
+            let correction = VolumeCorrection {
+                setup: &self.setup,
+                positions: &self.positions,
+                fixed: &self.fixed,
+                supports: self.supports.as_ref(),
+                frame: &frame,
+                pool: &self.pool,
+            };
+            match &mut self.kernel {
+                Kernels::F32(k) => correction.apply(&mut self.shape, k.scratch()),
+                Kernels::F64(k) => correction.apply(&mut self.shape, k.scratch()),
+            }
         }
         self.integrate(params)
     }
@@ -353,64 +363,87 @@ impl Solver {
         frame.subtract(&self.positions, motion, &mut self.shape);
     }
 
-    /// Pushes `shape` (the goal) along Π(u), u = ∂V/∂y, so that the tissue volume is V0; fixed
-    /// axes and supported vertices are left where the goal has them.
-    fn correct_volume(&mut self, frame: &RigidFrame) {
-        let (b, shape) = (&self.setup.boundary, &self.shape);
-        self.pool.for_chunks(&mut self.goal, |first, out| {
-            for (k, u) in out.iter_mut().enumerate() {
-                *u = b.volume_gradient(first + k, shape);
-            }
-        });
-        frame.remove_rigid(&self.positions, &self.setup.masses, &mut self.goal);
-        let supports = self.supports.as_ref();
-        for (i, (u, &fixed)) in self.goal.iter_mut().zip(&self.fixed).enumerate() {
-            let held = supports.is_some_and(|s| s.is_held(i));
-            for (a, x) in u.iter_mut().enumerate() {
-                if held || fixed & (1 << a) != 0 {
-                    *x = 0.0;
-                }
-            }
-        }
-        let alpha = correction_step(b.volume_cubic(&self.shape, &self.goal), self.setup.rest_volume);
-        for (y, u) in self.shape.iter_mut().zip(&self.goal) {
-            *y = add(*y, scale(*u, alpha));
-        }
-    }
-
-    /// Eq. 8 with damping, gravity and fixed axes; commits only a finite result.
+    /// Eq. 8 with damping, gravity and fixed axes; commits only a finite result: every
+    /// vertex's new state is checked first, then written in place (computed twice rather than
+    /// kept in a scratch pair of arrays).
     fn integrate(&mut self, p: &StepParams) -> Result<(), CoreError> {
-        let keep = 1.0 - p.damping;
-        // The new state goes into the scratch buffers (`shape` holds g, read before it is
-        // overwritten; `goal` is free) and is swapped in only once every vertex is finite.
         for i in 0..self.n_vertices() {
-            let (x, v, g) = (self.positions[i], self.velocities[i], self.shape[i]);
-            let force = self.forces.as_ref().map_or([0.0; 3], |f| f[i]);
-            let accel = add(scale(force, 1.0 / self.setup.masses[i]), p.gravity);
-            let (mut new_x, mut new_v) = ([0.0; 3], [0.0; 3]);
-            for a in 0..3 {
-                if self.fixed[i] & (1 << a) != 0 {
-                    new_x[a] = x[a];
-                    new_v[a] = 0.0;
-                } else {
-                    new_v[a] = keep * v[a] + (g[a] - x[a]) / p.dt + p.dt * accel[a];
-                    new_x[a] = x[a] + p.dt * new_v[a];
-                }
-            }
+            let (new_x, new_v) = self.advanced(i, p);
             if !(is_finite3(new_x) && is_finite3(new_v)) {
                 return Err(CoreError::NonFinite(format!(
                     "vertex {i} would leave the finite range (forces too large?)"
                 )));
             }
-            self.shape[i] = new_x;
-            self.goal[i] = new_v;
         }
-        std::mem::swap(&mut self.positions, &mut self.shape);
-        std::mem::swap(&mut self.velocities, &mut self.goal);
+        for i in 0..self.n_vertices() {
+            (self.positions[i], self.velocities[i]) = self.advanced(i, p);
+        }
         if let Some(s) = &mut self.supports {
             s.commit();
         }
         Ok(())
+    }
+
+    /// Vertex i's position and velocity after this frame, towards its goal in `shape`.
+    #[inline]
+    fn advanced(&self, i: usize, p: &StepParams) -> (Vec3, Vec3) {
+        let keep = 1.0 - p.damping;
+        let (x, v, g) = (self.positions[i], self.velocities[i], self.shape[i]);
+        let force = self.forces.as_ref().map_or([0.0; 3], |f| f[i]);
+        let accel = add(scale(force, 1.0 / self.setup.masses[i]), p.gravity);
+        let (mut new_x, mut new_v) = ([0.0; 3], [0.0; 3]);
+        for a in 0..3 {
+            if self.fixed[i] & (1 << a) != 0 {
+                new_x[a] = x[a];
+                new_v[a] = 0.0;
+            } else {
+                new_v[a] = keep * v[a] + (g[a] - x[a]) / p.dt + p.dt * accel[a];
+                new_x[a] = x[a] + p.dt * new_v[a];
+            }
+        }
+        (new_x, new_v)
+    }
+}
+
+/// What the volume correction reads besides the goal.
+struct VolumeCorrection<'a> {
+    setup: &'a Setup,
+    positions: &'a [Vec3],
+    fixed: &'a [FixedAxes],
+    supports: Option<&'a Supports>,
+    frame: &'a RigidFrame,
+    pool: &'a Pool,
+}
+
+impl VolumeCorrection<'_> {
+    /// Pushes `shape` (the goal) along Π(u), u = ∂V/∂y, so that the tissue volume is V0; fixed
+    /// axes and supported vertices are left where the goal has them. `u` is the kernel's free
+    /// buffer, in its precision: in f64 exactly the gradient, in f32 the gradient rounded, for
+    /// which α then restores V0 as exactly.
+    fn apply<F: Float>(&self, shape: &mut [Vec3], u: &mut [Vec3F<F>]) {
+        let b = &self.setup.boundary;
+        let y: &[Vec3] = shape;
+        self.pool.for_chunks(u, |first, out| {
+            for (k, g) in out.iter_mut().enumerate() {
+                *g = vec3_of(b.volume_gradient(first + k, y));
+            }
+        });
+        let (x, masses) = (self.positions, &self.setup.masses);
+        let motion = self.frame.rigid_part(x, masses, |i| vec3_to_f64(u[i]));
+        for (i, (g, &fixed)) in u.iter_mut().zip(self.fixed).enumerate() {
+            let mut free = sub(vec3_to_f64(*g), self.frame.rigid_velocity(x[i], motion));
+            let held = self.supports.is_some_and(|s| s.is_held(i));
+            for (a, c) in free.iter_mut().enumerate() {
+                if held || fixed & (1 << a) != 0 {
+                    *c = 0.0;
+                }
+            }
+            *g = vec3_of(free);
+        }
+        let alpha = correction_step(b.volume_cubic(shape, u), self.setup.rest_volume);
+        for (y, g) in shape.iter_mut().zip(u.iter()) {
+            *y = add(*y, scale(vec3_to_f64(*g), alpha));
+        }
     }
 }
 

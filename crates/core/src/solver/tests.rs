@@ -347,12 +347,11 @@ fn memory_stays_under_a_kilobyte_per_vertex() {
     let f64_bytes = s.memory_bytes();
     assert!(f64_bytes < 1024 * s.n_vertices(), "{} B", f64_bytes / s.n_vertices());
     s.set_precision(Precision::F32);
-    // f32 halves the kernel's per-pair storage (blend and gather weights, fits, its shapes).
-    assert!(
-        s.memory_bytes() < f64_bytes * 85 / 100,
-        "{} B",
-        s.memory_bytes() / s.n_vertices()
-    );
+    // f32 halves the kernel's per-pair storage (blend and gather weights, fits, its shapes),
+    // and issue 12 asks for at most 600 B per vertex.
+    let f32_bytes = s.memory_bytes();
+    assert!(f32_bytes < f64_bytes * 85 / 100, "{} B", f32_bytes / s.n_vertices());
+    assert!(f32_bytes <= 600 * s.n_vertices(), "{} B", f32_bytes / s.n_vertices());
 }
 
 #[test]
