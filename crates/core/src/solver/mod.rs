@@ -3,7 +3,6 @@
 
 #[cfg(test)]
 use crate::contraction::contraction_tensor;
-use crate::contraction::fiber_scaling;
 use crate::error::{input, CoreError};
 #[cfg(test)]
 use crate::lanes::LANES;
@@ -12,7 +11,7 @@ use crate::linalg::{add, is_finite3, norm, scale, sub, tet_volume, Vec3};
 use crate::linalg::{mat_mul, mat_vec, Mat3};
 use crate::momentum::RigidFrame;
 use crate::parallel::Pool;
-use crate::precision::{Isa, Precision};
+use crate::precision::{vec3_of, vec3_to_f64, Float, Isa, Precision, Vec3F};
 use crate::regions::Regions;
 #[cfg(test)]
 use crate::rotation::nearest_rotation_warm;
@@ -96,8 +95,6 @@ struct Setup {
     regions: Regions,
     /// The weight model: w_i^r is recomputed where needed rather than kept (8 B per pair).
     model: WeightModel,
-    /// 1 / Σ_i w_i^r per region.
-    inv_weight_sum: Vec<f64>,
     boundary: Boundary,
     rest_volume: f64,
 }
@@ -133,13 +130,11 @@ pub struct Solver {
     /// None until forces are set (most models have none: 24 B per vertex saved).
     forces: Option<Vec<Vec3>>,
     fixed: Vec<FixedAxes>,
-    /// (k, t) of T_r = k d dᵀ + t I for the current frame.
-    scalings: Vec<[f64; 2]>,
     kernel: Kernels,
     isa: Isa,
-    /// g^M, then the corrected goal; `goal` is scratch of the steps after the iterations.
+    /// g^M, then the corrected goal (the scratch of the steps after the iterations is the
+    /// kernel's free buffer).
     shape: Vec<Vec3>,
-    goal: Vec<Vec3>,
     supports: Option<Supports>,
     pool: Pool,
 }
@@ -161,7 +156,6 @@ impl Solver {
         let fibers: Vec<Vec3> = fibers.iter().map(|&d| scale(d, 1.0 / norm(d))).collect();
         let regions = Regions::from_tets(n, tets)?;
         let weights = region_weights(&regions, rest, &fibers, masses, model);
-        let (inv_weight_sum, _) = rest_centres(&regions, &weights, rest);
         let boundary = Boundary::from_tets(n, tets);
         let rest_volume = tissue_volume(rest, tets);
         let pool = Pool::new(threads).map_err(CoreError::Input)?;
@@ -171,7 +165,6 @@ impl Solver {
             masses: masses.to_vec(),
             regions,
             model,
-            inv_weight_sum,
             boundary,
             rest_volume,
         };
@@ -184,9 +177,7 @@ impl Solver {
             velocities: vec![[0.0; 3]; n],
             forces: None,
             fixed: vec![0; n],
-            scalings: vec![[0.0, 1.0]; n],
             shape: vec![[0.0; 3]; n],
-            goal: vec![[0.0; 3]; n],
             supports: None,
             pool,
         })
@@ -256,12 +247,11 @@ impl Solver {
         use std::mem::size_of;
         let s = &self.setup;
         let n = self.n_vertices();
-        // rest, fibers; positions, velocities, goal, shape; forces where set.
-        let vectors = (6 + usize::from(self.forces.is_some())) * size_of::<Vec3>();
+        // rest, fibers; positions, velocities, shape; forces where set.
+        let vectors = (5 + usize::from(self.forces.is_some())) * size_of::<Vec3>();
         let per_vertex = vectors
-            + size_of::<f64>() * 2 // masses, inverse weight sums
-            + size_of::<FixedAxes>()
-            + size_of::<[f64; 2]>(); // tensor scalings
+            + size_of::<f64>() // masses
+            + size_of::<FixedAxes>();
         let pairs = s.regions.members.len() * size_of::<u32>();
         let kernel = match &self.kernel {
             Kernels::F32(k) => k.memory_bytes(),
@@ -328,11 +318,11 @@ impl Solver {
             ));
         }
         self.update_scalings(contraction, params.max_contraction);
-        let (setup, scalings, positions) = (&self.setup, &self.scalings, &self.positions);
+        let (setup, positions) = (&self.setup, &self.positions);
         let (iterations, run) = (params.stiffness_iterations, (&self.pool, self.isa));
         match &mut self.kernel {
-            Kernels::F32(k) => k.iterate(setup, scalings, positions, iterations, run, &mut self.shape),
-            Kernels::F64(k) => k.iterate(setup, scalings, positions, iterations, run, &mut self.shape),
+            Kernels::F32(k) => k.iterate(setup, positions, iterations, run, &mut self.shape),
+            Kernels::F64(k) => k.iterate(setup, positions, iterations, run, &mut self.shape),
         }
         // `shape` now holds g^M; its change is made momentum-free, the supports hold it, then
         // the rest of the boundary corrects the volume.
@@ -342,19 +332,27 @@ impl Solver {
             s.apply(&mut self.shape, &self.pool);
         }
         if params.volume_preservation {
-            self.correct_volume(&frame);
+            let correction = VolumeCorrection {
+                setup: &self.setup,
+                positions: &self.positions,
+                fixed: &self.fixed,
+                supports: self.supports.as_ref(),
+                frame: &frame,
+                pool: &self.pool,
+            };
+            match &mut self.kernel {
+                Kernels::F32(k) => correction.apply(&mut self.shape, k.scratch()),
+                Kernels::F64(k) => correction.apply(&mut self.shape, k.scratch()),
+            }
         }
         self.integrate(params)
     }
 
-    /// T_r = k d dᵀ + t I (eq. 2) as (k, t) per region; the nine entries are rebuilt inside
-    /// the region loop, which is cheaper than keeping them in memory.
+    /// The contraction tensors of this frame, kept in the kernel's precision.
     fn update_scalings(&mut self, contraction: &[f64], max_contraction: f64) {
-        for (kt, &c) in self.scalings.iter_mut().zip(contraction) {
-            let s = fiber_scaling(c, max_contraction);
-            // As contraction_tensor computes them.
-            let transverse = 1.0 / s.sqrt();
-            *kt = [s - transverse, transverse];
+        match &mut self.kernel {
+            Kernels::F32(k) => k.set_scalings(contraction, max_contraction),
+            Kernels::F64(k) => k.set_scalings(contraction, max_contraction),
         }
     }
 
@@ -365,64 +363,87 @@ impl Solver {
         frame.subtract(&self.positions, motion, &mut self.shape);
     }
 
-    /// Pushes `shape` (the goal) along Π(u), u = ∂V/∂y, so that the tissue volume is V0; fixed
-    /// axes and supported vertices are left where the goal has them.
-    fn correct_volume(&mut self, frame: &RigidFrame) {
-        let (b, shape) = (&self.setup.boundary, &self.shape);
-        self.pool.for_chunks(&mut self.goal, |first, out| {
-            for (k, u) in out.iter_mut().enumerate() {
-                *u = b.volume_gradient(first + k, shape);
-            }
-        });
-        frame.remove_rigid(&self.positions, &self.setup.masses, &mut self.goal);
-        let supports = self.supports.as_ref();
-        for (i, (u, &fixed)) in self.goal.iter_mut().zip(&self.fixed).enumerate() {
-            let held = supports.is_some_and(|s| s.is_held(i));
-            for (a, x) in u.iter_mut().enumerate() {
-                if held || fixed & (1 << a) != 0 {
-                    *x = 0.0;
-                }
-            }
-        }
-        let alpha = correction_step(b.volume_cubic(&self.shape, &self.goal), self.setup.rest_volume);
-        for (y, u) in self.shape.iter_mut().zip(&self.goal) {
-            *y = add(*y, scale(*u, alpha));
-        }
-    }
-
-    /// Eq. 8 with damping, gravity and fixed axes; commits only a finite result.
+    /// Eq. 8 with damping, gravity and fixed axes; commits only a finite result: every
+    /// vertex's new state is checked first, then written in place (computed twice rather than
+    /// kept in a scratch pair of arrays).
     fn integrate(&mut self, p: &StepParams) -> Result<(), CoreError> {
-        let keep = 1.0 - p.damping;
-        // The new state goes into the scratch buffers (`shape` holds g, read before it is
-        // overwritten; `goal` is free) and is swapped in only once every vertex is finite.
         for i in 0..self.n_vertices() {
-            let (x, v, g) = (self.positions[i], self.velocities[i], self.shape[i]);
-            let force = self.forces.as_ref().map_or([0.0; 3], |f| f[i]);
-            let accel = add(scale(force, 1.0 / self.setup.masses[i]), p.gravity);
-            let (mut new_x, mut new_v) = ([0.0; 3], [0.0; 3]);
-            for a in 0..3 {
-                if self.fixed[i] & (1 << a) != 0 {
-                    new_x[a] = x[a];
-                    new_v[a] = 0.0;
-                } else {
-                    new_v[a] = keep * v[a] + (g[a] - x[a]) / p.dt + p.dt * accel[a];
-                    new_x[a] = x[a] + p.dt * new_v[a];
-                }
-            }
+            let (new_x, new_v) = self.advanced(i, p);
             if !(is_finite3(new_x) && is_finite3(new_v)) {
                 return Err(CoreError::NonFinite(format!(
                     "vertex {i} would leave the finite range (forces too large?)"
                 )));
             }
-            self.shape[i] = new_x;
-            self.goal[i] = new_v;
         }
-        std::mem::swap(&mut self.positions, &mut self.shape);
-        std::mem::swap(&mut self.velocities, &mut self.goal);
+        for i in 0..self.n_vertices() {
+            (self.positions[i], self.velocities[i]) = self.advanced(i, p);
+        }
         if let Some(s) = &mut self.supports {
             s.commit();
         }
         Ok(())
+    }
+
+    /// Vertex i's position and velocity after this frame, towards its goal in `shape`.
+    #[inline]
+    fn advanced(&self, i: usize, p: &StepParams) -> (Vec3, Vec3) {
+        let keep = 1.0 - p.damping;
+        let (x, v, g) = (self.positions[i], self.velocities[i], self.shape[i]);
+        let force = self.forces.as_ref().map_or([0.0; 3], |f| f[i]);
+        let accel = add(scale(force, 1.0 / self.setup.masses[i]), p.gravity);
+        let (mut new_x, mut new_v) = ([0.0; 3], [0.0; 3]);
+        for a in 0..3 {
+            if self.fixed[i] & (1 << a) != 0 {
+                new_x[a] = x[a];
+                new_v[a] = 0.0;
+            } else {
+                new_v[a] = keep * v[a] + (g[a] - x[a]) / p.dt + p.dt * accel[a];
+                new_x[a] = x[a] + p.dt * new_v[a];
+            }
+        }
+        (new_x, new_v)
+    }
+}
+
+/// What the volume correction reads besides the goal.
+struct VolumeCorrection<'a> {
+    setup: &'a Setup,
+    positions: &'a [Vec3],
+    fixed: &'a [FixedAxes],
+    supports: Option<&'a Supports>,
+    frame: &'a RigidFrame,
+    pool: &'a Pool,
+}
+
+impl VolumeCorrection<'_> {
+    /// Pushes `shape` (the goal) along Π(u), u = ∂V/∂y, so that the tissue volume is V0; fixed
+    /// axes and supported vertices are left where the goal has them. `u` is the kernel's free
+    /// buffer, in its precision: in f64 exactly the gradient, in f32 the gradient rounded, for
+    /// which α then restores V0 as exactly.
+    fn apply<F: Float>(&self, shape: &mut [Vec3], u: &mut [Vec3F<F>]) {
+        let b = &self.setup.boundary;
+        let y: &[Vec3] = shape;
+        self.pool.for_chunks(u, |first, out| {
+            for (k, g) in out.iter_mut().enumerate() {
+                *g = vec3_of(b.volume_gradient(first + k, y));
+            }
+        });
+        let (x, masses) = (self.positions, &self.setup.masses);
+        let motion = self.frame.rigid_part(x, masses, |i| vec3_to_f64(u[i]));
+        for (i, (g, &fixed)) in u.iter_mut().zip(self.fixed).enumerate() {
+            let mut free = sub(vec3_to_f64(*g), self.frame.rigid_velocity(x[i], motion));
+            let held = self.supports.is_some_and(|s| s.is_held(i));
+            for (a, c) in free.iter_mut().enumerate() {
+                if held || fixed & (1 << a) != 0 {
+                    *c = 0.0;
+                }
+            }
+            *g = vec3_of(free);
+        }
+        let alpha = correction_step(b.volume_cubic(shape, u), self.setup.rest_volume);
+        for (y, g) in shape.iter_mut().zip(u.iter()) {
+            *y = add(*y, scale(vec3_to_f64(*g), alpha));
+        }
     }
 }
 
@@ -463,7 +484,8 @@ fn region_moment(s: &Setup, y: &[Vec3], tensor: &Mat3, r: usize) -> (Mat3, Vec3)
             }
         }
     }
-    let centre = add(anchor, scale(sum, s.inv_weight_sum[r]));
+    let inv_weight_sum = rest_centres(&s.regions, &weights, &s.rest).0[r];
+    let centre = add(anchor, scale(sum, inv_weight_sum));
     (mat_mul(&m, tensor), centre)
 }
 
