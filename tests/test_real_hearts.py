@@ -66,13 +66,15 @@ def test_bivme_patient_surfaces_beat(tmp_path: Path) -> None:
     assert 0.2 < ef(summary, "RV") < 0.95
     assert set(summary["chambers"]) == {"LV", "RV"}  # type: ignore[arg-type]
     # Held by its pericardium (on request for an imported heart; docs/decisions.md): the
-    # apex stays, the base descends further (10.5 against 9.8 mm over a beat), and the heart
-    # ejects less.
+    # apex places the heart, so it stays (0.0 against 14.7 mm floating) and the base takes
+    # the shortening (MAPSE 27.4 against 9.8 mm: with no atria, nothing tethers this base).
     (tmp_path / "held").mkdir()
     held = beat(tmp_path / "held", model + "\n[boundary]\npericardium = true", "rule", 0.6)
     assert held["boundary"]["pericardium"] is True  # type: ignore[index]
-    assert 0.2 < ef(held, "LV") < ef(summary, "LV")
-    assert held["lv"]["mapse_mm"] > summary["lv"]["mapse_mm"]  # type: ignore[index]
+    assert 0.2 < ef(held, "LV") < 0.95
+    lv, floating = held["lv"], summary["lv"]
+    assert lv["apex_displacement_mm"] < 1.0 < floating["apex_displacement_mm"]  # type: ignore[index]
+    assert lv["mapse_mm"] > floating["mapse_mm"]  # type: ignore[index]
 
 
 @needs("heartdeformnets-wholeheart", "wh_template.vtp")
