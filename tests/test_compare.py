@@ -45,12 +45,8 @@ from cardiokin.figures.compare import ShapePair, plot_contracted_shapes
 from cardiokin.measures.cylinder import cylinder_measures
 from cardiokin.model import Model
 from cardiokin.simulation import Simulation
-from cardiokin.sweep import ClusterSettings
+from compare_cases import CLUSTER, COARSE, QUICK
 
-COARSE = (3, 16, 5)
-QUICK = KinematicConfig(dt=0.05)
-#: The A^mc search's candidates run on a local Dask cluster of two workers, one core each.
-CLUSTER = ClusterSettings(workers=2, threads_per_run=1)
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 

@@ -19,7 +19,6 @@ from cardiokin.experiments.compare import DENSITY, FIBER_CASES, build_model
 from cardiokin.experiments.compare_kinematic import (
     MEASURES,
     PEAK_PHASE,
-    KinematicConfig,
     peak_shape,
 )
 from cardiokin.experiments.compare_search import (
@@ -32,13 +31,9 @@ from cardiokin.io.series import read_shape
 from cardiokin.measures.cylinder import cylinder_measures
 from cardiokin.scenario import load_scenario, parse_scenario
 from cardiokin.scenario_overrides import apply_overrides
-from cardiokin.sweep import ClusterSettings
+from compare_cases import CLUSTER, COARSE, QUICK
 
-COARSE = (3, 16, 5)
-#: 20 frames a beat: 15 up to the end of full activation, a fraction of a second per run.
-QUICK = KinematicConfig(dt=0.05)
 CURVE = ContractionCurve.paper_fig5a()
-CLUSTER = ClusterSettings(workers=2, threads_per_run=1)
 
 
 @pytest.fixture(scope="module")

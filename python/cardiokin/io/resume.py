@@ -23,10 +23,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cardiokin.documents import meshio_read
 from cardiokin.errors import InputError
 from cardiokin.io.atomic import as_json_data
-from cardiokin.io.series import PVD_NAME
+from cardiokin.io.series import PVD_NAME, read_vtu_points
 
 __all__ = ["VELOCITY", "WrittenFrames", "check_same_run", "read_run_record", "written_frames"]
 
@@ -132,10 +131,10 @@ def _frame(folder: Path, relative: str, n: int) -> tuple[FloatArray, FloatArray 
     path = folder / relative
     if not path.is_file():
         raise InputError(f"--resume: the frame {path} listed in {PVD_NAME} is missing")
-    mesh = meshio_read(path, "vtu", "a VTU frame")
-    points = np.asarray(mesh.points, dtype=np.float64)
-    if points.shape != (n, 3):
-        raise InputError(f"--resume: {path} has {len(points)} points, the model {n}")
+    try:
+        mesh, points = read_vtu_points(path, n, "a VTU frame")
+    except InputError as error:
+        raise InputError(f"--resume: {error}") from None
     velocity = mesh.point_data.get(VELOCITY)
     if velocity is not None:
         velocity = np.asarray(velocity, dtype=np.float64).reshape(n, 3)

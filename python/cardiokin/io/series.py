@@ -72,11 +72,18 @@ def read_shape(path: str | os.PathLike[str], n_vertices: int) -> np.ndarray:
     source = Path(path)
     if not source.is_file():
         raise InputError(f"{source}: no such shape file")
-    mesh = meshio_read(source, "vtu", "a VTU shape")
+    return read_vtu_points(source, n_vertices, "a VTU shape")[1]
+
+
+def read_vtu_points(
+    path: Path, n_vertices: int, what: str
+) -> tuple[meshio.Mesh, npt.NDArray[np.float64]]:
+    """A VTU file and its points (mm), refused unless it has the model's `n_vertices`."""
+    mesh = meshio_read(path, "vtu", what)
     points = np.asarray(mesh.points, dtype=np.float64)
     if points.shape != (n_vertices, 3):
-        raise InputError(f"{source} has {len(points)} points; the model has {n_vertices}")
-    return points
+        raise InputError(f"{path} has {len(points)} points; the model has {n_vertices}")
+    return mesh, points
 
 
 def _checked_positions(positions: npt.ArrayLike, n: int) -> np.ndarray:
