@@ -55,6 +55,17 @@ def test_heart_beat_writes_every_output(tmp_path: Path, cache: Path) -> None:
     assert len(rows) == 1 + 67  # t = 0 and 66 frames of 0.01 s (0.6 × 1.1 s)
 
 
+def test_chamber_helix_turns_only_that_chambers_fibres(tmp_path: Path, cache: Path) -> None:
+    plain, _ = build_model(parse_scenario(short_heart(tmp_path)), cache)
+    turned = short_heart(tmp_path) | {"fibers": {"chamber_helix": {"RV": [90.0, -25.0]}}}
+    model, info = build_model(parse_scenario(turned), cache)
+    assert info["cached"] is False  # the fibres are part of the cached recipe
+    moved = np.abs(np.sum(model.fibers * plain.fibers, axis=1)) < 0.999  # type: ignore[operator]
+    names = np.array([model.label_names[int(label)] for label in model.labels])
+    assert moved[names == "RV"].mean() > 0.5  # the RV's own rule
+    assert not moved[names == "LV"].any()  # the LV keeps ±60°, bit for bit or nearly
+
+
 def test_model_cache_is_reused(tmp_path: Path, cache: Path) -> None:
     s = parse_scenario(short_heart(tmp_path))
     first, _ = build_model(s, cache)

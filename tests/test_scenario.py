@@ -52,6 +52,12 @@ def test_relative_paths_resolve_against_the_scenario_folder(tmp_path: Path) -> N
     ('[fibers]\nmethod = "rule"\n', "[model]"),
     ('[model]\nbuiltin = "four-chamber"\nfile = "x.vtu"\n', "[model]"),
     ('[model]\nbuiltin = "four-chamber"\n[solver]\ndt = 2.0\n', "timing.cycle"),
+    ('[model]\nbuiltin = "four-chamber"\n[fibers]\nchamber_helix = { LA = [60, -60] }\n',
+     "fibers.chamber_helix: unknown key 'LA'"),
+    ('[model]\nbuiltin = "four-chamber"\n[fibers]\nchamber_helix = { RV = [90] }\n',
+     "fibers.chamber_helix.RV must be"),
+    ('[model]\nbuiltin = "four-chamber"\n[fibers]\nchamber_helix = { RV = [90, "x"] }\n',
+     r"fibers.chamber_helix.RV \(epi\)"),
 ])
 def test_errors_name_the_bad_key(tmp_path: Path, text: str, named: str) -> None:
     with pytest.raises(InputError, match=named.replace("[", r"\[").replace("]", r"\]")):

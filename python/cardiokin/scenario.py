@@ -18,6 +18,7 @@ Example::
     method = "rule"               # rule | strokes | file | model | circumferential
     helix_endo = 60.0
     helix_epi = -60.0
+    # chamber_helix = { RV = [90.0, -25.0] }   # per ventricle (LV, RV, septum): [endo, epi]
 
     [timing]
     cycle = 1.1                   # s; per-label curves: [timing.curves] LV = "lv.csv"
@@ -70,7 +71,7 @@ from cardiokin.checks import real, show, whole
 from cardiokin.curves import ContractionCurve
 from cardiokin.documents import read_document
 from cardiokin.errors import InputError
-from cardiokin.labels import HEART_LABEL_NAMES
+from cardiokin.labels import HEART_LABEL_NAMES, VENTRICULAR_NAMES
 from cardiokin.params import (
     ANCHOR_STIFFNESS,
     DEFAULT_ANCHORS,
@@ -120,6 +121,9 @@ class FiberSpec:
     helix_endo: float = 60.0
     helix_epi: float = -60.0
     transverse: float = 0.0
+    #: "LV", "RV" or "septum" → [endo, epi] helix angles (degrees) there, in place of
+    #: helix_endo / helix_epi (the rule method only).
+    chamber_helix: dict[str, Any] = field(default_factory=dict)
     strokes: Path | None = None
     file: Path | None = None
 
@@ -405,11 +409,24 @@ def _check_numbers(s: Scenario) -> None:
     _positive("model.scale", s.model.scale)
     for key in ("helix_endo", "helix_epi", "transverse"):
         real(f"fibers.{key}", getattr(f, key))
+    _check_chamber_helix(f.chamber_helix)
     _positive("activation.conduction_velocity_m_s", s.activation.conduction_velocity_m_s)
     real("activation.av_delay_s", s.activation.av_delay_s, 0.0)
     whole("output.every", s.output.every, 1)
     for key in ("stiffness", "anchor_stiffness"):
         real(f"boundary.{key}", getattr(s.boundary, key), 0.0, 1.0, "in [0, 1] (per frame)")
+
+
+def _check_chamber_helix(table: dict[str, Any]) -> None:
+    """[fibers] chamber_helix: ventricles only, each an [endo, epi] pair of finite degrees."""
+    _no_unknown("fibers.chamber_helix", table, VENTRICULAR_NAMES)
+    for chamber, pair in table.items():
+        where = f"fibers.chamber_helix.{chamber}"
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise InputError(f"{where} must be [endo, epi] helix angles in degrees, "
+                             f"got {show(pair)}")
+        for side, angle in zip(("endo", "epi"), pair, strict=True):
+            real(f"{where} ({side})", angle)
 
 
 def _check_cylinder(m: ModelSpec) -> None:

@@ -85,6 +85,7 @@ from cardiokin.fibers.laplace import (
     stiffness_matrix,
     vertex_gradients,
 )
+from cardiokin.labels import VENTRICULAR_NAMES
 from cardiokin.model import Model
 
 __all__ = ["DEPTH_VALUES", "RuleFibers", "apicobasal_field", "chamber_of_vertices",
@@ -97,7 +98,7 @@ DepthMode = Literal["paper", "chamber"]
 #: Dirichlet depth per named surface (the paper's Fig. 7B).
 DEPTH_VALUES = {"epicardium": 0.0, "rv_endocardium": 0.5, "ra_endocardium": 0.5,
                 "lv_endocardium": 1.0, "la_endocardium": 1.0}
-VENTRICLES = ("LV", "RV", "septum")
+VENTRICLES = VENTRICULAR_NAMES
 #: Rule per label name (case-insensitive); any other label uses the LV rule.
 _RULES = {"lv": "LV", "rv": "RV", "septum": "septum", "la": "LA", "ra": "RA",
           "excluded": "excluded"}
