@@ -189,7 +189,8 @@ macro_rules! dispatch {
 pub(crate) use dispatch;
 /// As `dispatch!`, for a `$body::<F, W>` generic over its lane width too: W regions per group,
 /// 4 in f64 and on the baseline, 8 in f32 on AVX2, 16 in f32 on AVX-512 (a lane's result does
-/// not depend on W, so every level still gives the same numbers).
+/// not depend on W, so every level still gives the same numbers). f64 at the AVX-512 level
+/// runs the AVX2 build.
 macro_rules! dispatch_wide {
     ($(#[$doc:meta])* fn $name:ident => $body:ident ($($arg:ident: $ty:ty),* $(,)?)) => {
         $(#[$doc])*
@@ -212,7 +213,9 @@ macro_rules! dispatch_wide {
                     Isa::Avx2 if f32 => return unsafe { avx2::<F, 8>($($arg),*) },
                     Isa::Avx2 => return unsafe { avx2::<F, LANES>($($arg),*) },
                     Isa::Avx512 if f32 => return unsafe { avx512::<F, 16>($($arg),*) },
-                    Isa::Avx512 => return unsafe { avx512::<F, LANES>($($arg),*) },
+                    // f64 groups are four wide, which AVX2 holds whole; the AVX-512 build of
+                    // this loop ran 7-10 % slower (docs/performance.md), so f64 keeps AVX2's.
+                    Isa::Avx512 => return unsafe { avx2::<F, LANES>($($arg),*) },
                     Isa::Baseline => {}
                 }
             }
