@@ -184,12 +184,12 @@ def test_tissue_is_deterministic() -> None:
 
 
 #: The issue's healthy-adult targets (docs/anatomy.md cites each) that the anatomical heart
-#: meets at the defaults, held by its pericardium, last steady beat: (summary path, low,
-#: high). Model A's coarse mesh is stiffer than model B's (measured: LVEF 0.543 at A, 0.618
-#: at B), so the test on A widens the LVEF band by 0.03 below; the other bands are the
-#: targets themselves. Measured at A (B): LA 0.450 (0.359), RA 0.375 (0.271), GLS −20.5 %
-#: (−13.0 %). Targets it misses (RVEF; at B the RA's emptying and GLS; MAPSE, TAPSE,
-#: long-axis shortening) are reported in docs/anatomy.md with the reason, not tested.
+#: model A meets at the defaults, held by its pericardium and placed by its apex, last steady
+#: beat: (summary path, low, high); the bands are the targets themselves. Measured at A:
+#: LVEF 0.579, RVEF 0.545, LA 0.515, RA 0.391, TAPSE 19.0 mm, GLS −23.9 %, GCS −25.0 %,
+#: twist 14.3°, apex 0.0 mm. Targets it misses (GRS +20.1 %, thickening 27.8 %, and the
+#: upper bounds of MAPSE and long-axis shortening below) are reported in docs/anatomy.md
+#: with the reason, not tested.
 HELD_TARGETS = [
     (("chambers", "LV", "ejection_fraction"), 0.55, 0.70),
     (("chambers", "RV", "ejection_fraction"), 0.45, 0.65),

@@ -151,9 +151,13 @@ def test_translation_moves_tapse_and_apex_only(heart_a: Model) -> None:
     assert clinical.rv_direction is not None
     shift = 7.0 * clinical.rv_direction
     out = summary_of(clinical, [heart_a.points, heart_a.points + shift])
-    # A rigid shift by 7 mm along the ring → RV apex direction: the ring advances 7 mm
-    # towards the apex, the LV apex moves 7 mm, no tissue strains.
+    # A rigid shift by 7 mm along the lateral annulus → RV apex line: the annulus advances
+    # 7 mm along it, the ring's centroid by the shift's share of its own line, the LV apex
+    # moves 7 mm, no tissue strains.
     assert out["rv"]["tapse_mm"] == pytest.approx(7.0, rel=REL)
+    assert clinical.ring_direction is not None
+    assert out["rv"]["tricuspid_ring_excursion_mm"] == pytest.approx(
+        7.0 * float(clinical.rv_direction @ clinical.ring_direction), rel=REL)
     assert out["lv"]["apex_displacement_mm"] == pytest.approx(7.0, rel=REL)
     assert out["lv"]["grs"] == pytest.approx(0.0, abs=REL)
     aha = out["lv"]["aha"]
@@ -169,11 +173,33 @@ def test_tapse_of_a_shrinking_rv(heart_a: Model) -> None:
     centre = x[ring].mean(axis=0)
     rv = np.unique(heart_a.surfaces["rv_endocardium"])
     apex = x[rv[np.argmin(x[rv] @ LVMeasures(heart_a).axis)]]  # lowest along the long axis
+    assert clinical.lateral is not None
+    lateral = x[clinical.lateral].mean(axis=0)
     s = 0.8
-    # Scaling about the RV apex pulls the ring's centroid straight towards it by (1 - s).
+    # Scaling about the RV apex pulls every point straight towards it by (1 - s) of its
+    # distance: the lateral annulus and the ring's centroid alike.
     out = summary_of(clinical, [x, scaled(x, apex, s)])
-    assert out["rv"]["tapse_mm"] == pytest.approx((1 - s) * np.linalg.norm(centre - apex),
+    assert out["rv"]["tapse_mm"] == pytest.approx((1 - s) * np.linalg.norm(lateral - apex),
                                                   rel=REL)
+    assert out["rv"]["tricuspid_ring_excursion_mm"] == pytest.approx(
+        (1 - s) * np.linalg.norm(centre - apex), rel=REL)
+
+
+def test_the_lateral_annulus_is_the_rings_free_wall_side(heart_a: Model) -> None:
+    clinical = ClinicalMeasures(LVMeasures(heart_a))
+    ring, lateral = tricuspid_ring(heart_a), clinical.lateral
+    assert ring is not None and lateral is not None
+    assert len(lateral) == round(len(ring) / 6) and set(lateral) <= set(ring)
+    lv = LVMeasures(heart_a)
+    r = heart_a.points - heart_a.points[lv.apex]
+    off_axis = np.linalg.norm(r - np.outer(r @ lv.axis, lv.axis), axis=1)
+    rest = np.setdiff1d(ring, lateral)
+    assert off_axis[lateral].min() >= off_axis[rest].max()  # the sixth farthest from the axis
+    # Farther from the septum than the ring's centroid: the RV free wall's side.
+    septum = heart_a.points[heart_a.labels == SEPTUM].mean(axis=0)
+    centre = heart_a.points[ring].mean(axis=0)
+    assert np.linalg.norm(heart_a.points[lateral].mean(axis=0) - septum) > \
+        np.linalg.norm(centre - septum)
 
 
 def test_tricuspid_ring_is_the_larger_rv_valve_loop(heart_a: Model) -> None:

@@ -6,12 +6,16 @@ value compares each frame with end-diastole (ED, the frame of largest volume of 
 chamber concerned); definitions, references and healthy ranges are in
 docs/clinical-measures.md.
 
-- TAPSE (tricuspid annular plane systolic excursion): the largest displacement of the
-  tricuspid ring's centroid towards the RV apex, along the rest direction from the ring's
-  centroid to the RV apex (the RV endocardial vertex lowest along the LV long axis, from
-  the apex towards the base), after the RV's
-  ED. The ring is vertex group "tricuspid_ring", else the RV endocardium's largest valve
-  loop (`cardiokin.landmarks.tricuspid_ring`).
+- TAPSE (tricuspid annular plane systolic excursion), where the guidelines read it: at the
+  lateral tricuspid annulus, along the M-mode line from it to the RV apex (Lang et al.
+  2015). The lateral annulus is the sixth of the ring's vertices farthest from the LV long
+  axis (the free-wall side, opposite the septal leaflet); the RV apex is the RV endocardial
+  vertex lowest along the LV long axis; the value is the largest advance of the lateral
+  vertices' centroid along the rest direction to the RV apex, after the RV's ED. The ring
+  is vertex group "tricuspid_ring", else the RV endocardium's largest valve loop
+  (`cardiokin.landmarks.tricuspid_ring`).
+- Tricuspid ring excursion: the same for the whole ring's centroid (towards the RV apex
+  from it), the annular plane's mean motion, which the septal side drags with the LV.
 - Apex displacement: the largest distance of the LV epicardial apex (group "lv_apex") from
   its position at the LV's ED; in the model's frame, like MAPSE.
 - Peak twist rate: the time derivative of the LV twist series (central differences), its
@@ -42,7 +46,11 @@ FloatArray = NDArray[np.float64]
 #: RV series only where the model has a tricuspid ring.
 APEX_SERIES = ("lv_apex_x_mm", "lv_apex_y_mm", "lv_apex_z_mm")
 TRICUSPID_SERIES = "rv_tricuspid_advance_mm"
-SERIES = (*APEX_SERIES, TRICUSPID_SERIES)
+RING_SERIES = "rv_tricuspid_ring_advance_mm"
+SERIES = (*APEX_SERIES, TRICUSPID_SERIES, RING_SERIES)
+#: The lateral tricuspid annulus: this fraction of the ring's vertices, those farthest from
+#: the LV long axis (about a 60° arc of the ring's free-wall side).
+LATERAL_FRACTION = 1.0 / 6.0
 
 
 class ClinicalMeasures:
@@ -53,24 +61,34 @@ class ClinicalMeasures:
         self.segments = SegmentStrains(lv)
         model = lv.model
         self.tricuspid = tricuspid_ring(model)
-        self.rv_direction: FloatArray | None = None
+        self.lateral: NDArray[np.int64] | None = None
+        self.rv_direction: FloatArray | None = None  # lateral annulus → RV apex
+        self.ring_direction: FloatArray | None = None  # ring centroid → RV apex
         rv = model.surfaces.get("rv_endocardium")
         if self.tricuspid is not None and rv is not None:
             x = model.points
-            centre = x[self.tricuspid].mean(axis=0)
             candidates = np.unique(rv)
             # The RV apex is the RV endocardium's lowest point along the LV long axis (the
             # apex of the apical four-chamber view TAPSE is read in), not the point farthest
             # from the ring: on a real RV that is the outflow tract, across the axis.
-            apex = candidates[np.argmin(x[candidates] @ lv.axis)]
-            self.rv_direction = (x[apex] - centre) / np.linalg.norm(x[apex] - centre)
+            apex = x[candidates[np.argmin(x[candidates] @ lv.axis)]]
+            self.lateral = _lateral_annulus(x, self.tricuspid, x[lv.apex], lv.axis)
+            self.rv_direction = _unit(apex - x[self.lateral].mean(axis=0))
+            self.ring_direction = _unit(apex - x[self.tricuspid].mean(axis=0))
 
     def tricuspid_advance_mm(self, x: FloatArray) -> float:
-        """The tricuspid ring centroid's position along the ring → RV apex direction (mm)."""
-        if self.tricuspid is None or self.rv_direction is None:
+        """The lateral tricuspid annulus' position along its line to the RV apex (mm)."""
+        if self.lateral is None or self.rv_direction is None:
             raise InputError(f"model {self.lv.model.name!r} has no tricuspid ring and RV "
                              "endocardium, so no TAPSE")
-        return float(x[self.tricuspid].mean(axis=0) @ self.rv_direction)
+        return float(x[self.lateral].mean(axis=0) @ self.rv_direction)
+
+    def ring_advance_mm(self, x: FloatArray) -> float:
+        """The tricuspid ring centroid's position along its line to the RV apex (mm)."""
+        if self.tricuspid is None or self.ring_direction is None:
+            raise InputError(f"model {self.lv.model.name!r} has no tricuspid ring and RV "
+                             "endocardium, so no tricuspid ring excursion")
+        return float(x[self.tricuspid].mean(axis=0) @ self.ring_direction)
 
     def measures(self) -> dict[str, Callable[[FloatArray], float]]:
         """{name: per-frame measure} for `Simulation.add_measure` (names in `SERIES`)."""
@@ -82,12 +100,14 @@ class ClinicalMeasures:
         out = {name: coordinate(k) for k, name in enumerate(APEX_SERIES)}
         if self.rv_direction is not None:
             out[TRICUSPID_SERIES] = self.tricuspid_advance_mm
+            out[RING_SERIES] = self.ring_advance_mm
         return out
 
     def summary(self, series: Mapping[str, ArrayLike], times: ArrayLike,
                 lv_ed: int, rv_ed: int | None, ed_shape: ArrayLike, es_shape: ArrayLike
                 ) -> dict[str, dict[str, Any]]:
-        """{"lv": {apex_displacement_mm, twist_rate_deg_per_s, grs, aha}, "rv": {tapse_mm}}.
+        """{"lv": {apex_displacement_mm, twist_rate_deg_per_s, grs, aha},
+        "rv": {tapse_mm, tricuspid_ring_excursion_mm}}.
 
         series: this class's series and "lv_twist_deg" over a beat; lv_ed / rv_ed: the ED
         frames of the LV and RV; ed_shape / es_shape: the LV's ED and ES positions (n, 3).
@@ -108,6 +128,9 @@ class ClinicalMeasures:
         if TRICUSPID_SERIES in s and rv_ed is not None:
             p = s[TRICUSPID_SERIES]
             out["rv"] = {"tapse_mm": float(p.max() - p[rv_ed])}
+            if RING_SERIES in s:
+                q = s[RING_SERIES]
+                out["rv"]["tricuspid_ring_excursion_mm"] = float(q.max() - q[rv_ed])
         return out
 
 
@@ -122,6 +145,20 @@ def peak_twist_rate(times: ArrayLike, twist_deg: ArrayLike) -> float:
     rate = np.gradient(twist, t)
     sense = 1.0 if twist[int(np.argmax(np.abs(twist)))] >= 0 else -1.0
     return float(sense * (sense * rate).max())
+
+
+def _lateral_annulus(x: FloatArray, ring: NDArray[np.int64], lv_apex: FloatArray,
+                     axis: FloatArray) -> NDArray[np.int64]:
+    """The `LATERAL_FRACTION` of the ring's vertices farthest from the LV long axis (the
+    line through the LV apex along `axis`), at least one; ties in ring order."""
+    r = x[ring] - lv_apex
+    off_axis = np.linalg.norm(r - np.outer(r @ axis, axis), axis=1)
+    count = max(1, round(LATERAL_FRACTION * len(ring)))
+    return np.asarray(ring)[np.argsort(-off_axis, kind="stable")[:count]]
+
+
+def _unit(v: FloatArray) -> FloatArray:
+    return v / np.linalg.norm(v)
 
 
 def _finite_or_none(value: float) -> float | None:
