@@ -49,9 +49,11 @@ def mesh(request: pytest.FixtureRequest) -> Scene:
     return scene(*MESHES[request.param])
 
 
-def pair(s: Scene, weights: str) -> tuple[Any, o.OracleSolver]:
-    rust = core.Solver(s.points, s.tets, s.fibers, s.masses, weights=weights)
-    return rust, o.OracleSolver(s.points, s.tets, s.fibers, s.masses, weights=weights)
+def pair(s: Scene, weights: str, region_rings: int = 1) -> tuple[Any, o.OracleSolver]:
+    rust = core.Solver(s.points, s.tets, s.fibers, s.masses, weights=weights,
+                       region_rings=region_rings)
+    return rust, o.OracleSolver(s.points, s.tets, s.fibers, s.masses, weights=weights,
+                                region_rings=region_rings)
 
 
 def contraction_schedule(n: int, frames: int, seed: int) -> np.ndarray:
@@ -101,9 +103,11 @@ def drag_forces(s: Scene, frames: int, seed: int) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ precomputation
+@pytest.mark.parametrize("region_rings", [1, 2])
 @pytest.mark.parametrize("weights", ["anisotropic", "isotropic"])
-def test_regions_and_weights_csr(mesh: Scene, weights: str) -> None:
-    rust, ref = pair(mesh, weights)
+def test_regions_and_weights_csr(mesh: Scene, weights: str, region_rings: int) -> None:
+    rust, ref = pair(mesh, weights, region_rings)
+    assert rust.region_rings == region_rings
     offsets = np.asarray(rust.region_offsets)
     members = np.asarray(rust.region_members)
     values = np.asarray(rust.region_weights)
@@ -178,11 +182,14 @@ def test_beat_with_anchors_forces_gravity(mesh: Scene, weights: str,
     assert not np.allclose(ref.positions, mesh.points, atol=1e-2)  # it really moved
 
 
+@pytest.mark.parametrize("region_rings", [1, 2])
 @pytest.mark.parametrize("stiffness_iterations", [1, 10])
 @pytest.mark.parametrize("weights", ["anisotropic", "isotropic"])
-def test_free_beat(mesh: Scene, weights: str, stiffness_iterations: int) -> None:
-    """Nothing fixed, no gravity: the volume correction moves the whole boundary."""
-    rust, ref = pair(mesh, weights)
+def test_free_beat(mesh: Scene, weights: str, stiffness_iterations: int,
+                   region_rings: int) -> None:
+    """Nothing fixed, no gravity: the volume correction moves the whole boundary; with the
+    paper's 1-ring regions and with 2-ring ones."""
+    rust, ref = pair(mesh, weights, region_rings)
     run_both(rust, ref, contraction_schedule(mesh.n, FRAMES, 7),
              np.zeros((FRAMES, mesh.n, 3)), max_contraction=0.6,
              stiffness_iterations=stiffness_iterations, dt=0.01, damping=0.3,

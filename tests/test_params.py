@@ -18,10 +18,10 @@ from cardiokin.simulation import Simulation
 def test_the_core_step_defaults_are_the_solver_params_defaults() -> None:
     core = _core.step_defaults()
     defaults = SolverParams()
-    # Weights, threads and precision are the solver's construction arguments, not step
-    # parameters.
+    # Weights, threads, precision and region rings are the solver's construction
+    # arguments, not step parameters.
     assert set(core) == {f.name for f in fields(SolverParams)} - {"weights", "threads",
-                                                                  "precision"}
+                                                                  "precision", "region_rings"}
     assert core == {name: getattr(defaults, name) for name in core}
     assert defaults.max_contraction == 0.5  # the paper's A^mc, in both languages
 
@@ -51,7 +51,8 @@ def test_the_scenario_solver_section_is_solver_params_with_the_beats_to_run() ->
 @pytest.mark.parametrize(("field", "value"), [
     ("max_contraction", 1.0), ("stiffness_iterations", 0), ("dt", 0.0), ("damping", 2.0),
     ("weights", "stiff"), ("volume_preservation", "yes"), ("gravity", (0.0, float("inf"), 0.0)),
-    ("threads", -1), ("threads", 1.5), ("precision", "f16"), ("precision", 32)])
+    ("threads", -1), ("threads", 1.5), ("precision", "f16"), ("precision", 32),
+    ("region_rings", 0), ("region_rings", 4), ("region_rings", 1.5)])
 def test_a_bad_value_is_refused_naming_its_field_first(field: str, value: object) -> None:
     with pytest.raises(InputError) as info:
         SolverParams(**{field: value})  # type: ignore[arg-type]

@@ -52,6 +52,7 @@ def test_relative_paths_resolve_against_the_scenario_folder(tmp_path: Path) -> N
     ('[fibers]\nmethod = "rule"\n', "[model]"),
     ('[model]\nbuiltin = "four-chamber"\nfile = "x.vtu"\n', "[model]"),
     ('[model]\nbuiltin = "four-chamber"\n[solver]\ndt = 2.0\n', "timing.cycle"),
+    ('[model]\nbuiltin = "four-chamber"\n[solver]\nregion_rings = 4\n', "solver.region_rings"),
     ('[model]\nbuiltin = "four-chamber"\n[fibers]\nchamber_helix = { LA = [60, -60] }\n',
      "fibers.chamber_helix: unknown key 'LA'"),
     ('[model]\nbuiltin = "four-chamber"\n[fibers]\nchamber_helix = { RV = [90] }\n',

@@ -463,7 +463,7 @@ RECORDED = {"max_contraction": "max_contraction", "curve": "curve", "curves": "c
             "cycle": "cycle_s", "dt": "dt_s", "stiffness_iterations": "stiffness_iterations",
             "weights": "weights", "damping": "damping", "gravity": "gravity_mm_s2",
             "volume_preservation": "volume_preservation", "threads": "threads",
-            "precision": "precision", "supports": "supports",
+            "precision": "precision", "region_rings": "region_rings", "supports": "supports",
             "reorder_vertices": "reorder_vertices"}
 
 
@@ -477,7 +477,8 @@ def test_parameters_are_json_and_complete(layered: Model) -> None:
                      excluded_labels=(1,), activation_delay=tau, cycle=0.9, dt=0.015,
                      stiffness_iterations=4, weights="isotropic", damping=0.25,
                      gravity=(0.0, -1.0, 2.5), volume_preservation=False, threads=2,
-                     precision="f32", vertex_max_contraction=np.full(layered.n_vertices, 0.3))
+                     precision="f32", region_rings=2,
+                     vertex_max_contraction=np.full(layered.n_vertices, 0.3))
     params = sim.parameters()
     # Besides the parameters, the SIMD level the core ran on (the machine's, not a choice).
     assert set(params) == set(RECORDED.values()) | {"isa"}
@@ -490,6 +491,7 @@ def test_parameters_are_json_and_complete(layered: Model) -> None:
     assert back["damping"] == 0.25 and back["gravity_mm_s2"] == [0.0, -1.0, 2.5]
     assert back["volume_preservation"] is False
     assert back["precision"] == "f32" and back["isa"] == sim.isa
+    assert back["region_rings"] == 2
     assert back["excluded_labels"] == [1]
     assert back["activation_delay_s"]["max"] == 0.125
     assert len(back["activation_delay_s"]["sha256"]) == 64

@@ -253,3 +253,16 @@ def test_read_refuses_other_formats_and_truncated_arrays(tmp_path: Path) -> None
         read_web_model(tmp_path)
     with pytest.raises(InputError, match="cannot read"):
         read_web_model(tmp_path / "missing")
+
+
+def test_wider_regions_are_refused_for_the_page(heart: tuple[Model, Path],
+                                                tmp_path: Path) -> None:
+    # The page's core builds the paper's 1-ring regions only; a scenario's wider ones would
+    # beat a different heart there than in `cardiokin run`, so the export says so.
+    model, _ = heart
+    s = parse_scenario({"model": {"builtin": "four-chamber", "resolution": "A"}})
+    timing, kwargs, activation = build_timing(model, s)
+    with pytest.raises(InputError, match="region_rings = 2"):
+        write_web_model(tmp_path / "model", model, timing, kwargs, activation,
+                        SolverParams(region_rings=2))
+    assert not (tmp_path / "model").exists()

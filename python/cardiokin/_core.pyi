@@ -3,11 +3,15 @@
 import numpy as np
 import numpy.typing as npt
 
+MAX_REGION_RINGS: int
+
 class Solver:
     def __init__(self, rest_points: npt.NDArray[np.float64], tets: npt.NDArray[np.int64],
                  fibers: npt.NDArray[np.float64], masses: npt.NDArray[np.float64],
                  weights: str = "anisotropic", threads: int = 0, precision: str = "f64",
-                 isa: str | None = None) -> None: ...
+                 isa: str | None = None, region_rings: int = 1) -> None: ...
+    @property
+    def region_rings(self) -> int: ...
     @property
     def positions(self) -> npt.NDArray[np.float64]: ...
     @property

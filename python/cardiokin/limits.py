@@ -9,14 +9,15 @@ from __future__ import annotations
 import os
 from typing import Any
 
+from cardiokin import _core
 from cardiokin.checks import real, whole
 from cardiokin.errors import InputError
 
 __all__ = ["MAX_FRAMES", "MAX_FRAME_WORK", "MAX_KEPT_POSITION_BYTES", "MAX_LAND_REFINEMENT",
-           "MAX_LOAD_STEPS", "MAX_PHYSICS_FRAMES", "MAX_PORT",
+           "MAX_LOAD_STEPS", "MAX_PHYSICS_FRAMES", "MAX_PORT", "MAX_REGION_RINGS",
            "MAX_STIFFNESS_ITERATIONS", "MAX_THREADS", "MAX_VERTICES", "check_frame_work",
            "check_kept_positions", "check_vertex_count", "frame_count", "frames_per_cycle",
-           "port", "stiffness_iterations", "thread_count"]
+           "port", "region_rings", "stiffness_iterations", "thread_count"]
 
 #: Solver threads: at most the machine's cores (0 asks for all of them). More threads
 #: than cores only add switching, and an unbounded count starts threads without end.
@@ -24,6 +25,11 @@ MAX_THREADS: int = os.cpu_count() or 1
 
 #: Stiffness iterations M per frame: 100 times the paper's M = 10.
 MAX_STIFFNESS_ITERATIONS = 1000
+
+#: Rings of neighbours in a region (the core's bound): on a tetrahedral mesh two rings hold
+#: about 5 times the (region, member) pairs of one and three rings 12 times (a cylinder:
+#: 11, 55, 138 per vertex; 0.8, 1.9, 3.9 KB of solver per vertex).
+MAX_REGION_RINGS: int = _core.MAX_REGION_RINGS
 
 #: Vertices × stiffness iterations of one frame. A frame runs in the core and cannot be
 #: interrupted; measured at this bound (5,000 vertices at M = 500, 250,000 at M = 10),
@@ -70,6 +76,12 @@ def stiffness_iterations(value: Any, name: str = "stiffness_iterations (M)") -> 
     """M in [1, MAX_STIFFNESS_ITERATIONS]."""
     return whole(name, value, 1, MAX_STIFFNESS_ITERATIONS,
                  f"a whole number in [1, {MAX_STIFFNESS_ITERATIONS}]")
+
+
+def region_rings(value: Any, name: str = "region_rings") -> int:
+    """Rings of neighbours in a region, in [1, MAX_REGION_RINGS]."""
+    return whole(name, value, 1, MAX_REGION_RINGS,
+                 f"a whole number in [1, {MAX_REGION_RINGS}] (1: the paper's 1-rings)")
 
 
 def check_vertex_count(count: float, what: str) -> None:

@@ -88,8 +88,9 @@ def enclosed_volume_gradient(y: Array, faces: IntArray) -> Array:
 
 
 # ------------------------------------------------------------------------- regions
-def regions(tets: IntArray, n: int) -> list[IntArray]:
-    """N_r = {r} ∪ {vertices sharing a tet edge with r}, sorted ascending.
+def regions(tets: IntArray, n: int, rings: int = 1) -> list[IntArray]:
+    """N_r = {r} ∪ {vertices sharing a tet edge with r}, sorted ascending; with `rings`
+    > 1, the union of the members' regions, rings − 1 times.
 
     Every pair of corners of a tet is joined by an edge, so N_r is r plus every vertex
     of every tet containing r.
@@ -99,7 +100,10 @@ def regions(tets: IntArray, n: int) -> list[IntArray]:
         for a in tet:
             for b in tet:
                 members[int(a)].add(int(b))
-    return [np.array(sorted(s), dtype=np.int64) for s in members]
+    grown = members
+    for _ in range(1, rings):
+        grown = [set().union(*(members[m] for m in region)) for region in grown]
+    return [np.array(sorted(s), dtype=np.int64) for s in grown]
 
 
 def anisotropic_region_weights(x0: Array, region: IntArray, fiber: Array,
@@ -317,13 +321,14 @@ class OracleSolver:
     """The kinematic beating step of docs/algorithm.md, for small meshes."""
 
     def __init__(self, x0: npt.ArrayLike, tets: npt.ArrayLike, fibers: npt.ArrayLike,
-                 masses: npt.ArrayLike, weights: str = "anisotropic") -> None:
+                 masses: npt.ArrayLike, weights: str = "anisotropic",
+                 region_rings: int = 1) -> None:
         self.x0 = np.array(x0, dtype=np.float64)
         self.tets = np.array(tets, dtype=np.int64)
         self.fibers = np.array(fibers, dtype=np.float64)
         self.masses = np.array(masses, dtype=np.float64)
         n = len(self.x0)
-        self.regions = regions(self.tets, n)
+        self.regions = regions(self.tets, n, region_rings)
         self.weights = compute_weights(self.x0, self.regions, self.fibers, self.masses,
                                        weights)
         self.faces = boundary_faces(self.tets)

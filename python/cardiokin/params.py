@@ -75,6 +75,9 @@ class SolverParams:
     threads: int = 0
     #: "f64" (the reference numbers) or "f32" (faster, within 0.01 mm of f64 over a beat).
     precision: Precision = "f64"
+    #: Rings of neighbours in every region: 1 is the paper's (a vertex and its 1-ring);
+    #: 2 or 3 couple more of a wall per region, at about 5× or 12× the pairs (docs/anatomy.md).
+    region_rings: int = 1
 
     def __post_init__(self) -> None:
         for name, value in _checked(self).items():
@@ -95,7 +98,8 @@ def _checked(p: SolverParams) -> dict[str, Any]:
             "weights": choice("weights", p.weights, WEIGHTS),
             "volume_preservation": flag("volume_preservation", p.volume_preservation),
             "gravity": _gravity(p.gravity), "threads": limits.thread_count(p.threads),
-            "precision": choice("precision", p.precision, PRECISIONS)}
+            "precision": choice("precision", p.precision, PRECISIONS),
+            "region_rings": limits.region_rings(p.region_rings)}
 
 
 def _gravity(gravity: Any) -> tuple[float, float, float]:

@@ -44,6 +44,7 @@ Example::
     stiffness_iterations = 10
     dt = 0.01
     precision = "f64"             # the reference; "f32" is faster, within 0.01 mm
+    region_rings = 1              # rings of neighbours per region: 1 the paper's, 2 or 3 wider
     beats = 3                     # whole beats, the last reported; omitted: until steady
 
     [boundary]

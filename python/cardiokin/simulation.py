@@ -83,6 +83,7 @@ class Simulation:
         volume_preservation: bool = SolverParams.volume_preservation,
         threads: int = SolverParams.threads,
         precision: Precision = SolverParams.precision,
+        region_rings: int = SolverParams.region_rings,
         supports: Supports | None = None,
         reorder_vertices: bool = True,
     ) -> None:
@@ -94,7 +95,7 @@ class Simulation:
         self.params = SolverParams(
             max_contraction=max_contraction, stiffness_iterations=stiffness_iterations, dt=dt,
             damping=damping, weights=weights, volume_preservation=volume_preservation,
-            gravity=gravity, threads=threads, precision=precision)
+            gravity=gravity, threads=threads, precision=precision, region_rings=region_rings)
         check_cycle(cycle, self.params.dt)
         limits.check_frame_work(model.n_vertices, self.params.stiffness_iterations)
         self.model = model
@@ -114,7 +115,8 @@ class Simulation:
         o = self._order
         try:
             self._solver = core_solver(model, o, self.params.weights, self.params.threads,
-                                       self.params.precision)
+                                       self.params.precision,
+                                       region_rings=self.params.region_rings)
         except ValueError as exc:
             raise InputError(f"the core refused the model: {o.user_message(str(exc))}") from exc
         self.supports = supports
@@ -355,6 +357,7 @@ class Simulation:
             "activation_delay_s": _delay_summary(self.activation_delay),
             "threads": int(self._solver.threads),
             "precision": p.precision,
+            "region_rings": p.region_rings,
             "isa": self.isa,
             "supports": None if self.supports is None else self.supports.describe(),
             "reorder_vertices": self.reorder_vertices,
@@ -370,13 +373,15 @@ def vertex_order(model: Model, reorder: bool = True) -> VertexOrder:
 def core_solver(model: Model, order: VertexOrder, weights: Weights = SolverParams.weights,
                 threads: int = SolverParams.threads,
                 precision: Precision = SolverParams.precision,
-                isa: str | None = None) -> _core.Solver:
+                isa: str | None = None,
+                region_rings: int = SolverParams.region_rings) -> _core.Solver:
     """The core solver of `model` with its vertices numbered by `order`, on SIMD level `isa`
     (None: the widest the CPU has, or $CARDIOKIN_ISA); ValueError where the core refuses
     the model."""
     return _core.Solver(order.to_internal(model.points), order.renumber(model.tets),
                         order.to_internal(model.require_fibers()),
-                        order.to_internal(model.masses), weights, threads, precision, isa)
+                        order.to_internal(model.masses), weights, threads, precision, isa,
+                        region_rings)
 
 
 def hold(solver: _core.Solver, supports: Supports, order: VertexOrder) -> None:

@@ -3,6 +3,10 @@
 
 use crate::error::{input, CoreError};
 
+/// The widest regions `Regions::widened` builds: on a tetrahedral mesh three rings hold about
+/// 12 times the members of one (two rings 5 times), as many pairs of work and memory.
+pub const MAX_REGION_RINGS: usize = 3;
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Regions {
     /// `offsets[r]..offsets[r + 1]` indexes the members of region r.
@@ -61,6 +65,34 @@ impl Regions {
         Ok(Regions { offsets, members })
     }
 
+    /// The regions grown to `rings` rings: each region the union of its members' regions,
+    /// `rings − 1` times (1 gives the paper's 1-rings back). Still symmetric: j is within k
+    /// rings of i exactly when i is within k rings of j.
+    pub fn widened(&self, rings: usize) -> Result<Self, CoreError> {
+        if !(1..=MAX_REGION_RINGS).contains(&rings) {
+            return input(format!("region_rings must be 1 to {MAX_REGION_RINGS}, got {rings}"));
+        }
+        let mut grown = self.clone();
+        let mut region = Vec::new();
+        for _ in 1..rings {
+            let mut offsets = Vec::with_capacity(self.offsets.len());
+            let mut members = Vec::new();
+            offsets.push(0);
+            for r in 0..grown.len() {
+                region.clear();
+                for &m in grown.members_of(r) {
+                    region.extend_from_slice(self.members_of(m as usize));
+                }
+                region.sort_unstable();
+                region.dedup();
+                members.extend_from_slice(&region);
+                offsets.push(members.len());
+            }
+            grown = Regions { offsets, members };
+        }
+        Ok(grown)
+    }
+
     pub fn len(&self) -> usize {
         self.offsets.len() - 1
     }
@@ -88,6 +120,25 @@ impl Regions {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn widened_regions_are_the_rings_of_rings_and_stay_symmetric() {
+        // A row of tets along x: vertex i touches i-3..=i+3 (a strip of 1-rings).
+        let tets: Vec<[u32; 4]> = (0..8).map(|i| [i, i + 1, i + 2, i + 3]).collect();
+        let one = Regions::from_tets(11, &tets).unwrap();
+        assert_eq!(one.widened(1).unwrap(), one);
+        let two = one.widened(2).unwrap();
+        for r in 0..11usize {
+            let expected: Vec<u32> = (r.saturating_sub(6)..=(r + 6).min(10)).map(|v| v as u32).collect();
+            assert_eq!(two.members_of(r), expected.as_slice(), "region {r}");
+            for &m in two.members_of(r) {
+                assert!(two.slot_of(m as usize, r as u32).is_some(), "{r} in {m}'s region");
+            }
+        }
+        assert!(one.widened(0).is_err());
+        let e = one.widened(MAX_REGION_RINGS + 1).unwrap_err().to_string();
+        assert!(e.contains("region_rings"), "{e}");
+    }
+
     use super::*;
 
     #[test]

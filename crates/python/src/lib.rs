@@ -122,7 +122,7 @@ struct Solver {
 #[pymethods]
 impl Solver {
     #[new]
-    #[pyo3(signature = (rest_points, tets, fibers, masses, weights="anisotropic", threads=0, precision="f64", isa=None))]
+    #[pyo3(signature = (rest_points, tets, fibers, masses, weights="anisotropic", threads=0, precision="f64", isa=None, region_rings=1))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -134,6 +134,7 @@ impl Solver {
         threads: usize,
         precision: &str,
         isa: Option<&str>,
+        region_rings: usize,
     ) -> PyResult<Self> {
         let precision = Precision::parse(precision).map_err(to_py)?;
         let isa = isa_level(isa)?;
@@ -147,6 +148,8 @@ impl Solver {
             .map_err(to_py)?;
         inner.set_precision(precision);
         inner.set_isa(isa).map_err(to_py)?;
+        py.allow_threads(|| inner.set_region_rings(region_rings))
+            .map_err(to_py)?;
         Ok(Solver { inner })
     }
 
@@ -174,6 +177,12 @@ impl Solver {
     #[getter]
     fn precision(&self) -> &'static str {
         self.inner.precision().name()
+    }
+
+    /// Rings of neighbours in every region (1: the paper's 1-rings).
+    #[getter]
+    fn region_rings(&self) -> usize {
+        self.inner.region_rings()
     }
 
     /// The instruction-set level in use ("sse2", "avx2", "avx512"; "neon" on aarch64).
@@ -503,6 +512,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vertex_order, m)?)?;
     m.add_function(wrap_pyfunction!(bandwidth, m)?)?;
     m.add("MIN_PHASE_GAP", cardiokin_core::curve::MIN_PHASE_GAP)?;
+    m.add("MAX_REGION_RINGS", cardiokin_core::regions::MAX_REGION_RINGS)?;
     // The name of the target's baseline SIMD level ("sse2" on x86-64), which `isa="baseline"`
     // selects.
     m.add("BASELINE_ISA", Isa::Baseline.name())?;

@@ -136,6 +136,8 @@ pub struct Solver {
     /// kernel's free buffer).
     shape: Vec<Vec3>,
     supports: Option<Supports>,
+    /// Rings of neighbours in every region (1: the paper's).
+    region_rings: usize,
     pool: Pool,
 }
 
@@ -179,6 +181,7 @@ impl Solver {
             fixed: vec![0; n],
             shape: vec![[0.0; 3]; n],
             supports: None,
+            region_rings: 1,
             pool,
         })
     }
@@ -225,6 +228,27 @@ impl Solver {
         if precision != self.precision() {
             self.kernel = Kernels::new(precision, &self.setup, &self.setup.weights());
         }
+    }
+
+    /// Rings of neighbours in every region: 1 is the paper's (vertex i and its 1-ring).
+    pub fn region_rings(&self) -> usize {
+        self.region_rings
+    }
+
+    /// Grows every region to `rings` rings of neighbours (1 to `MAX_REGION_RINGS`; 1 is the
+    /// paper's), rebuilding the region weights and the kernel; the state (positions,
+    /// velocities, supports, forces) is kept. Larger regions span more of a wall, so they
+    /// couple its layers over a fixed number of rings whatever the mesh resolution
+    /// (docs/anatomy.md), at about 5× the pairs for 2 rings (about 2× the frame time).
+    pub fn set_region_rings(&mut self, rings: usize) -> Result<(), CoreError> {
+        if rings == self.region_rings {
+            return Ok(());
+        }
+        let regions = Regions::from_tets(self.n_vertices(), &self.tets)?.widened(rings)?;
+        self.setup.regions = regions;
+        self.kernel = Kernels::new(self.precision(), &self.setup, &self.setup.weights());
+        self.region_rings = rings;
+        Ok(())
     }
 
     /// The instruction-set level the iterations run on.

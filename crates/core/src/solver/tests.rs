@@ -451,3 +451,40 @@ fn supports_hold_under_extreme_forces_and_restart_tracking_on_a_new_state() {
     let report = s.support_report().unwrap();
     assert_eq!((report.sliding, report.anchored), (bottom.len(), 1));
 }
+
+#[test]
+fn wider_regions_keep_rest_rigid_motion_volume_and_the_state() {
+    let zero_params = StepParams {
+        max_contraction: 0.5,
+        ..Default::default()
+    };
+    let mut s = solver(WeightModel::Anisotropic, 1);
+    let pairs = s.regions().members.len();
+    s.set_region_rings(2).unwrap();
+    assert_eq!(s.region_rings(), 2);
+    assert!(s.regions().members.len() > 2 * pairs, "two rings hold more members");
+    // The rest shape is kept, a rigid motion stays rigid, the corrected volume is kept.
+    let rest = s.positions().to_vec();
+    let zero = vec![0.0; s.n_vertices()];
+    for _ in 0..10 {
+        s.step(&zero, &zero_params).unwrap();
+    }
+    assert!(max_diff(s.positions(), &rest) < 1e-10);
+    let moved: Vec<Vec3> = rest.iter().map(|&x| add(x, [5.0, -2.0, 1.0])).collect();
+    s.set_state(&moved, &vec![[0.0; 3]; moved.len()]).unwrap();
+    for _ in 0..10 {
+        s.step(&zero, &StepParams::default()).unwrap();
+    }
+    assert!(max_diff(s.positions(), &moved) < 1e-10);
+    let c = vec![1.0; s.n_vertices()];
+    for _ in 0..10 {
+        s.step(&c, &zero_params).unwrap();
+    }
+    assert!((s.tissue_volume() / s.rest_volume() - 1.0).abs() < 1e-10);
+    // Changing the rings keeps the state; a bad count is refused and changes nothing.
+    let before = s.positions().to_vec();
+    s.set_region_rings(1).unwrap();
+    assert_eq!(s.positions(), before.as_slice());
+    assert_eq!(s.regions().members.len(), pairs);
+    assert!(s.set_region_rings(0).is_err() && s.region_rings() == 1);
+}
