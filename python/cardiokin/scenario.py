@@ -43,7 +43,7 @@ Example::
     max_contraction = 0.5
     stiffness_iterations = 10
     dt = 0.01
-    precision = "f64"             # the reference; "f32" is faster, within 0.01 mm
+    precision = "f64"             # the reference; "f32" is faster and close (decisions.md)
     region_rings = 1              # rings of neighbours per region: 1 the paper's, 2 or 3 wider
     beats = 3                     # whole beats, the last reported; omitted: until steady
 
