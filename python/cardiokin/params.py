@@ -73,8 +73,8 @@ class SolverParams:
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: Worker threads of the core (0: every core; the result is the same for any count).
     threads: int = 0
-    #: "f64" (the reference numbers) or "f32" (faster; over a beat within 1e-3 mm of f64 but
-    #: where a support's projection jumps, every EF within 1e-5; docs/decisions.md).
+    #: "f64" (the reference numbers) or "f32" (faster; over a beat within 0.01 mm of f64
+    #: except where a support's projection jumps, every EF within 1e-5; docs/decisions.md).
     precision: Precision = "f64"
     #: Rings of neighbours in every region: 1 is the paper's (a vertex and its 1-ring);
     #: 2 or 3 couple more of a wall per region, at about 5× or 12× the pairs (docs/anatomy.md).
