@@ -67,7 +67,8 @@ def run_wasm(folder: Path, frames: int, precision: str) -> tuple[dict[str, Any],
                   weights="isotropic", volume_preservation=False), False),
     (SolverParams(damping=0.5), True),
     (SolverParams(precision="f32"), False),
-], ids=["defaults", "isotropic-damped-no-volume", "pericardium", "f32"])
+    (SolverParams(region_rings=2), True),
+], ids=["defaults", "isotropic-damped-no-volume", "pericardium", "f32", "two-ring-held"])
 def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverParams,
                                      held: bool, tmp_path: Path) -> None:
     model, (timing, kwargs, activation) = heart
@@ -82,7 +83,8 @@ def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverPar
     sim = Simulation(model, max_contraction=params.max_contraction, dt=params.dt,
                      stiffness_iterations=params.stiffness_iterations, weights=params.weights,
                      damping=params.damping, volume_preservation=params.volume_preservation,
-                     precision=params.precision, threads=1, supports=supports, **kwargs)
+                     precision=params.precision, region_rings=params.region_rings, threads=1,
+                     supports=supports, **kwargs)
     moved = 0.0
     for f in range(FRAMES):
         sim.step()

@@ -127,7 +127,7 @@ def test_timing_and_solver_metadata_rebuild_the_simulation_timing(
             curve.to_dict()
     assert meta["solver"] == {"max_contraction": 0.5, "stiffness_iterations": 10, "dt_s": 0.01,
                               "damping": 1.0, "weights": "anisotropic",
-                              "volume_preservation": True}
+                              "volume_preservation": True, "region_rings": 1}
 
 
 def test_chamber_openings_close_each_cavity_as_the_native_measure(
@@ -255,14 +255,12 @@ def test_read_refuses_other_formats_and_truncated_arrays(tmp_path: Path) -> None
         read_web_model(tmp_path / "missing")
 
 
-def test_wider_regions_are_refused_for_the_page(heart: tuple[Model, Path],
-                                                tmp_path: Path) -> None:
-    # The page's core builds the paper's 1-ring regions only; a scenario's wider ones would
-    # beat a different heart there than in `cardiokin run`, so the export says so.
-    model, _ = heart
+def test_the_region_rings_reach_the_page(heart: tuple[Model, Path], tmp_path: Path) -> None:
+    # The page's core builds the regions the scenario asks for (its wasm agreement with
+    # two rings: tests/test_wasm_agreement.py); a model without the key keeps 1-rings.
+    model, folder = heart
+    assert read_web_model(folder).meta["solver"]["region_rings"] == 1
     s = parse_scenario({"model": {"builtin": "four-chamber", "resolution": "A"}})
     timing, kwargs, activation = build_timing(model, s)
-    with pytest.raises(InputError, match="region_rings = 2"):
-        write_web_model(tmp_path / "model", model, timing, kwargs, activation,
-                        SolverParams(region_rings=2))
-    assert not (tmp_path / "model").exists()
+    write_web_model(tmp_path, model, timing, kwargs, activation, SolverParams(region_rings=2))
+    assert read_web_model(tmp_path).meta["solver"]["region_rings"] == 2

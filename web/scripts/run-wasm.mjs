@@ -90,6 +90,8 @@ function newHeart(mod, model, iterations, precision) {
   const h = mod.x.ck_heart_new(rest, meta.vertices, tets, meta.tets, fibers, masses, labels, delay, weights);
   blocks.forEach((b) => mod.free(b));
   if (h === 0) throw new Error(`ck_heart_new: ${mod.error()}`);
+  const rings = meta.solver.region_rings ?? 1;
+  if (rings !== 1) mod.check(mod.x.ck_heart_set_region_rings(h, rings), "region rings");
   if (precision !== undefined) {
     if (!(precision in PRECISIONS)) throw new Error(`--precision must be f32 or f64, got ${precision}`);
     mod.check(mod.x.ck_heart_set_precision(h, PRECISIONS[precision]), "precision");

@@ -54,6 +54,15 @@ describe("parseModel", () => {
     expect(() => parseModel({ ...meta, boundary: short }, bin)).toThrowError(/sliding_stiffness": shape \(1, 1\)/);
   });
 
+  it("reads the region rings, 1 where the model does not say", () => {
+    const { meta, bin } = modelFiles(m);
+    const solver = meta.solver as Record<string, unknown>;
+    expect(parseModel(meta, bin).solver.regionRings).toBe(1);
+    expect(parseModel({ ...meta, solver: { ...solver, region_rings: 2 } }, bin).solver.regionRings).toBe(2);
+    expect(() => parseModel({ ...meta, solver: { ...solver, region_rings: "2" } }, bin))
+      .toThrowError(/region_rings/);
+  });
+
   it("refuses an array outside model.bin and a wrong version", () => {
     const { meta, bin } = modelFiles(m);
     expect(() => parseModel(meta, bin.slice(0, 100))).toThrowError(ModelError);

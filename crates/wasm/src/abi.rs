@@ -267,6 +267,27 @@ pub unsafe extern "C" fn ck_heart_set_weights(h: *mut Heart, weights: u32) -> i3
     status("ck_heart_set_weights", || heart(h)?.set_weights(weight_model(weights)?))
 }
 
+/// Regions of `rings` rings of neighbours (1, the paper's, for a new heart; at most
+/// `cardiokin_core::regions::MAX_REGION_RINGS`), keeping the state.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_region_rings(h: *mut Heart, rings: u32) -> i32 {
+    status("ck_heart_set_region_rings", || {
+        heart(h)?.set_region_rings(rings as usize)
+    })
+}
+
+/// The region rings of a heart, −1 for a bad handle.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_region_rings(h: *mut Heart) -> i32 {
+    heart(h).map_or(-1, |h| h.region_rings() as i32)
+}
+
 /// Switches the shape matching to f32 (0, a new heart's) or f64 (1), keeping the state.
 ///
 /// # Safety

@@ -171,10 +171,11 @@ impl Heart {
     }
 
     /// Rebuilds the solver with another weight model, keeping positions, velocities,
-    /// forces and supports.
+    /// forces, supports and the region rings.
     pub fn set_weights(&mut self, weights: WeightModel) -> Result<(), String> {
         let mut solver = new_solver(&self.rest, weights, self.solver.precision())?;
         let err = |e: cardiokin_core::CoreError| e.to_string();
+        solver.set_region_rings(self.solver.region_rings()).map_err(err)?;
         solver
             .set_state(self.solver.positions(), self.solver.velocities())
             .map_err(err)?;
@@ -183,6 +184,16 @@ impl Heart {
         solver.set_supports(spec.as_ref()).map_err(err)?;
         self.solver = solver;
         Ok(())
+    }
+
+    /// Regions of `rings` rings of neighbours (1, the paper's, for a new heart), keeping the
+    /// state; the core refuses a count outside 1 to `MAX_REGION_RINGS`.
+    pub fn set_region_rings(&mut self, rings: usize) -> Result<(), String> {
+        self.solver.set_region_rings(rings).map_err(|e| e.to_string())
+    }
+
+    pub fn region_rings(&self) -> usize {
+        self.solver.region_rings()
     }
 
     /// Switches the float type of the shape matching, keeping the state.

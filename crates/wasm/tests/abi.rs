@@ -334,3 +334,26 @@ fn supports_hold_the_heart_and_survive_a_weight_switch() {
     }
     assert_eq!(unsafe { ck_heart_clear_supports(c.h) }, 0);
 }
+
+#[test]
+fn region_rings_widen_the_regions_keep_the_state_and_survive_a_weight_switch() {
+    let (one, two) = (Cube::new(), Cube::new());
+    unsafe {
+        assert_eq!(ck_heart_region_rings(one.h), 1);
+        assert_eq!(ck_heart_set_region_rings(two.h, 2), 0, "{}", error());
+        assert_eq!(ck_heart_region_rings(two.h), 2);
+        assert_eq!(two.positions(), one.positions(), "widening keeps the state");
+        for c in [&one, &two] {
+            assert_eq!(ck_heart_set_params(c.h, 0.3, 10, 0.25, 1.0, 1.0, 1), 0);
+            assert_eq!(ck_heart_step(c.h), 0);
+        }
+        // Wider regions give another shape under the same contraction.
+        assert_ne!(one.positions(), two.positions());
+        assert_eq!(ck_heart_set_weights(two.h, 1), 0);
+        assert_eq!(ck_heart_region_rings(two.h), 2);
+        assert_eq!(ck_heart_set_region_rings(two.h, 9), 1);
+        assert!(error().contains("region_rings"), "{}", error());
+        assert_eq!(ck_heart_region_rings(two.h), 2);
+        assert_eq!(ck_heart_region_rings(std::ptr::dangling_mut()), -1);
+    }
+}

@@ -82,7 +82,7 @@ def _solver_json(s: SolverParams) -> dict[str, Any]:
     """The step parameters the page starts with (gravity and threads are not the page's)."""
     return {"max_contraction": s.max_contraction, "stiffness_iterations": s.stiffness_iterations,
             "dt_s": s.dt, "damping": s.damping, "weights": s.weights,
-            "volume_preservation": s.volume_preservation}
+            "volume_preservation": s.volume_preservation, "region_rings": s.region_rings}
 
 
 def _dtype_name(arr: np.ndarray) -> str:

@@ -48,9 +48,6 @@ def write_web_model(folder: str | Path, model: Model, timing: Timing,
     `SolverParams()`); `supports` hold the page's heart as they hold `cardiokin run`'s.
     """
     model.require_fibers()
-    if solver is not None and solver.region_rings != 1:
-        raise InputError(f"solver.region_rings = {solver.region_rings}: the page's core builds "
-                         "the paper's 1-ring regions only; export with region_rings = 1")
     arrays = _core_arrays(model, simulation_kwargs, activation)
     boundary = _boundary_arrays(model, supports, arrays)
     chambers = _chamber_arrays(model, arrays)

@@ -22,6 +22,8 @@ export interface SolverDefaults {
   damping: number;
   weights: "anisotropic" | "isotropic";
   volumePreservation: boolean;
+  /** Rings of neighbours in every region (1, the paper's, where the model does not say). */
+  regionRings: number;
 }
 
 /** The pericardium and anchors (docs/algorithm.md, "Supports") that hold the heart. */
@@ -227,6 +229,7 @@ export function parseModel(meta: unknown, bin: ArrayBuffer): HeartModel {
       damping: num(solver, "damping", "solver"),
       weights,
       volumePreservation: solver.volume_preservation !== false,
+      regionRings: solver.region_rings === undefined ? 1 : num(solver, "region_rings", "solver"),
     },
     supports,
   };

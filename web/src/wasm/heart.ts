@@ -22,6 +22,8 @@ interface Exports {
   ck_heart_set_weights(h: Ptr, weights: number): number;
   ck_heart_set_precision(h: Ptr, precision: number): number;
   ck_heart_precision(h: Ptr): number;
+  ck_heart_set_region_rings(h: Ptr, rings: number): number;
+  ck_heart_region_rings(h: Ptr): number;
   ck_heart_set_supports(h: Ptr, surface: Ptr, k: number, sliding: Ptr, ns: number, stiffness: Ptr,
                         anchored: Ptr, na: number, anchorStiffness: number, placing: Ptr, np: number): number;
   ck_heart_clear_supports(h: Ptr): number;
@@ -191,7 +193,17 @@ export class WasmHeart {
       ex.ck_heart_new(rest, model.vertexCount, tets, model.tetCount, fibers, masses, labels, delay,
         anisotropic ? 0 : 1));
     if (this.handle === 0) throw new WasmError(`ck_heart_new: ${mod.lastError()}`);
+    if (model.solver.regionRings !== 1) this.setRegionRings(model.solver.regionRings);
     if (model.supports) this.setSupports(model.supports);
+  }
+
+  /** Regions of `rings` rings of neighbours (1: the paper's), keeping the state. */
+  setRegionRings(rings: number): void {
+    this.mod.check(this.ex.ck_heart_set_region_rings(this.handle, rings), "region rings");
+  }
+
+  regionRings(): number {
+    return this.ex.ck_heart_region_rings(this.handle);
   }
 
   /** Holds the heart by its pericardium and anchors (null lets it float). */
