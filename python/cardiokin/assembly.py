@@ -133,7 +133,7 @@ def _with_fibers(model: Model, s: Scenario, info: dict[str, Any]) -> Model:
 
         result = rule_fibers(model, helix_endo=f.helix_endo, helix_epi=f.helix_epi,
                              transverse=f.transverse, conflicts="mean",
-                             chamber_helix={k: (v[0], v[1]) for k, v in f.chamber_helix.items()})
+                             chamber_helix=f.chamber_helix)
         info["fiber_notes"] = list(result.notes)
         return _replace(model, result.fibers, {"depth": result.depth})
     if f.method == "strokes":

@@ -181,6 +181,18 @@ def shape_matching_pass(y: Array, x0: Array, region_list: list[IntArray],
 
 
 # ------------------------------------------------------------------------- momentum
+def inertia_tensor(r: Array, m: Array) -> Array:
+    """I = Σ m (|r|² E − r rᵀ) of offsets r (n, 3) and masses m."""
+    return np.asarray(sum(m[i] * (np.dot(r[i], r[i]) * np.eye(3) - np.outer(r[i], r[i]))
+                          for i in range(len(r))), dtype=np.float64)
+
+
+def fixes_a_turn(inertia: Array) -> bool:
+    """False where the points all lie on one line through the centre (I singular:
+    det I ≤ SINGULAR_INERTIA (tr I / 2)³)."""
+    return bool(np.linalg.det(inertia) > SINGULAR_INERTIA * (0.5 * np.trace(inertia)) ** 3)
+
+
 def remove_rigid(x: Array, masses: Array, field: Array) -> Array:
     """Π(f)_i = f_i − a − ω × (x_i − c): f without its linear and angular momentum.
 
@@ -190,15 +202,10 @@ def remove_rigid(x: Array, masses: Array, field: Array) -> Array:
     m = masses
     c = sum(m[i] * x[i] for i in range(len(x))) / m.sum()
     r = x - c
-    inertia = sum(m[i] * (np.dot(r[i], r[i]) * np.eye(3) - np.outer(r[i], r[i]))
-                  for i in range(len(x)))
+    inertia = inertia_tensor(r, m)
     a = sum(m[i] * field[i] for i in range(len(x))) / m.sum()
     angular = sum(m[i] * np.cross(r[i], field[i]) for i in range(len(x)))
-    half_trace = 0.5 * np.trace(inertia)
-    if np.linalg.det(inertia) > SINGULAR_INERTIA * half_trace ** 3:
-        omega = np.linalg.solve(inertia, angular)
-    else:
-        omega = np.zeros(3)
+    omega = np.linalg.solve(inertia, angular) if fixes_a_turn(inertia) else np.zeros(3)
     return np.asarray(field - a - np.cross(omega, r), dtype=np.float64)
 
 
@@ -264,8 +271,8 @@ class OracleSupports:
         pivot = x0[self.placing].mean(axis=0) if self.placing else np.zeros(3)
         others = [v for v in self.anchored if v not in self.placing] if self.placing else []
         q = x0[others] - pivot
-        spread = np.linalg.eigvalsh(q.T @ q)[1] if others else 0.0  # not on one line
-        self.orienting = others if others and spread > 1e-6 * np.sum(q * q) else []
+        turns = bool(others) and fixes_a_turn(inertia_tensor(q, np.ones(len(others))))
+        self.orienting = others if turns else []
         self.orienting_offsets = x0[self.orienting] - pivot
         self.neighbours: dict[int, list[int]] = {}
         self.fans: dict[int, list[int]] = {}

@@ -73,8 +73,9 @@ class Supports:
     anchor_stiffness: float = ANCHOR_STIFFNESS
     anchors: dict[str, int] = field(default_factory=dict)
     profile: str = "given"
-    #: Anchored vertices that place the heart (their centroid kept at rest by a translation
-    #: of the whole goal each frame); empty: the heart's centre of mass places it.
+    #: Anchored vertices that place the heart (their centroid kept at rest by a rigid motion
+    #: of the whole goal each frame, turned to align the other anchors); empty: the heart's
+    #: centre of mass places it.
     placing: IntArray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     def __post_init__(self) -> None:

@@ -33,17 +33,7 @@ impl RigidFrame {
             moment = add(moment, scale(p, m));
         }
         let centre = scale(moment, 1.0 / total);
-        let mut inertia = [[0.0; 3]; 3];
-        for (&p, &m) in x.iter().zip(masses) {
-            let r = sub(p, centre);
-            let r2 = dot(r, r);
-            for a in 0..3 {
-                for b in 0..3 {
-                    let diagonal = if a == b { r2 } else { 0.0 };
-                    inertia[a][b] += m * (diagonal - r[a] * r[b]);
-                }
-            }
-        }
+        let inertia = inertia(x.iter().zip(masses).map(|(&p, &m)| (sub(p, centre), m)));
         RigidFrame {
             centre,
             inverse_mass: 1.0 / total,
@@ -85,6 +75,27 @@ impl RigidFrame {
     pub(crate) fn rigid_velocity(&self, p: Vec3, (shift, spin): (Vec3, Vec3)) -> Vec3 {
         add(shift, cross(spin, sub(p, self.centre)))
     }
+}
+
+/// I = Σ m (|r|² E − r rᵀ) of (offset r, mass m) pairs, summed in their order.
+pub(crate) fn inertia(terms: impl Iterator<Item = (Vec3, f64)>) -> Mat3 {
+    let mut inertia = [[0.0; 3]; 3];
+    for (r, m) in terms {
+        let r2 = dot(r, r);
+        for a in 0..3 {
+            for b in 0..3 {
+                let diagonal = if a == b { r2 } else { 0.0 };
+                inertia[a][b] += m * (diagonal - r[a] * r[b]);
+            }
+        }
+    }
+    inertia
+}
+
+/// Whether points of an inertia tensor (`inertia`) fix a rotation about its centre: false
+/// where they all lie on one line through it (the tensor is singular, `SINGULAR_INERTIA`).
+pub(crate) fn fixes_a_turn(inertia: &Mat3) -> bool {
+    inverse_spd(inertia).is_some()
 }
 
 /// The inverse of a symmetric positive semi-definite 3×3 matrix by its adjugate, or None where

@@ -20,7 +20,8 @@
 //! distance falls strictly), and the closest point is taken over the triangles around it.
 
 use crate::error::{input, CoreError};
-use crate::linalg::{add, cross, det, dot, mat_vec, norm, scale, sub, Mat3, Vec3};
+use crate::linalg::{add, cross, dot, mat_vec, norm, scale, sub, Vec3, IDENTITY};
+use crate::momentum::{fixes_a_turn, inertia};
 use crate::parallel::Pool;
 use crate::rotation::nearest_rotation;
 
@@ -267,7 +268,7 @@ pub(crate) struct Supports {
     anchor_stiffness: f64,
     placing: Vec<u32>,
     /// Rest centroid of the placing vertices, and the anchors that orient the heart about it
-    /// (the others, where their rest offsets span space; none: no turn).
+    /// (the others, where they fix a turn about it; none: no turn).
     placing_rest: Vec3,
     orienting: Vec<u32>,
     orienting_offsets: Vec<Vec3>,
@@ -409,7 +410,7 @@ impl Supports {
             }
         }
         let turn = if self.orienting.is_empty() {
-            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+            IDENTITY
         } else {
             nearest_rotation(&moment)
         };
@@ -453,12 +454,8 @@ impl Supports {
     }
 }
 
-/// Middle eigenvalue of Σ q qᵀ / Σ |q|² (offsets q from the pivot) for the orienting anchors
-/// to turn the heart: below it they lie on a line through the pivot and leave a turn about
-/// it free (in a plane they still fix the turn).
-const ORIENTING_SPREAD: f64 = 1e-6;
-
-/// The anchors that are not placing ones, if their rest offsets from the pivot span a plane.
+/// The anchors that are not placing ones, where they fix a turn about the pivot (they do not
+/// all lie on one line through it: the singular-inertia test of the momentum projection).
 fn orienting_anchors(rest: &[Vec3], spec: &SupportSpec<'_>, pivot: Vec3) -> Vec<u32> {
     if spec.placing.is_empty() {
         return Vec::new();
@@ -469,42 +466,12 @@ fn orienting_anchors(rest: &[Vec3], spec: &SupportSpec<'_>, pivot: Vec3) -> Vec<
         .copied()
         .filter(|v| !spec.placing.contains(v))
         .collect();
-    let mut scatter = [[0.0; 3]; 3];
-    for &v in &others {
-        let q = sub(rest[v as usize], pivot);
-        for (row, &qr) in scatter.iter_mut().zip(&q) {
-            for (s, &qc) in row.iter_mut().zip(&q) {
-                *s += qr * qc;
-            }
-        }
-    }
-    let total = scatter[0][0] + scatter[1][1] + scatter[2][2];
-    if total > 0.0 && middle_eigenvalue(&scatter) > ORIENTING_SPREAD * total {
+    let offsets = others.iter().map(|&v| (sub(rest[v as usize], pivot), 1.0));
+    if fixes_a_turn(&inertia(offsets)) {
         others
     } else {
         Vec::new()
     }
-}
-
-/// The middle eigenvalue of a symmetric 3×3 matrix (closed form, Smith 1961).
-fn middle_eigenvalue(m: &Mat3) -> f64 {
-    let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
-    let off = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
-    let p = ((m[0][0] - q).powi(2) + (m[1][1] - q).powi(2) + (m[2][2] - q).powi(2) + 2.0 * off) / 6.0;
-    if p <= 0.0 {
-        return q; // a multiple of the identity
-    }
-    let p = p.sqrt();
-    let b = std::array::from_fn::<_, 3, _>(|i| {
-        std::array::from_fn::<_, 3, _>(|j| (m[i][j] - if i == j { q } else { 0.0 }) / p)
-    });
-    let r = (det(&b) / 2.0).clamp(-1.0, 1.0);
-    let angle = r.acos() / 3.0;
-    let (largest, smallest) = (
-        q + 2.0 * p * angle.cos(),
-        q + 2.0 * p * (angle + 2.0 * std::f64::consts::PI / 3.0).cos(),
-    );
-    3.0 * q - largest - smallest
 }
 
 /// The mean of the listed points (the origin for none).

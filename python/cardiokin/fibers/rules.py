@@ -66,7 +66,7 @@ axis average of their neighbours' fibres; the result's ``notes`` say how many.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -148,7 +148,7 @@ def chamber_of_vertices(model: Model) -> npt.NDArray[np.str_]:
 
 def rule_fibers(model: Model, helix_endo: float = 60.0, helix_epi: float = -60.0,
                 transverse: float = 0.0,
-                chamber_helix: Mapping[str, tuple[float, float]] | None = None,
+                chamber_helix: Mapping[str, Sequence[float]] | None = None,
                 depth_mode: DepthMode = "paper", apex: npt.ArrayLike | None = None,
                 base: npt.ArrayLike | None = None, conflicts: Conflicts = "error",
                 method: Method = "direct") -> RuleFibers:
@@ -192,7 +192,7 @@ def rule_fibers(model: Model, helix_endo: float = 60.0, helix_epi: float = -60.0
 
 
 def _helix_table(endo: float, epi: float,
-                 overrides: Mapping[str, tuple[float, float]] | None) -> dict[str, tuple[
+                 overrides: Mapping[str, Sequence[float]] | None) -> dict[str, tuple[
                      float, float]]:
     table = dict.fromkeys(VENTRICLES, (float(endo), float(epi)))
     for key, pair in (overrides or {}).items():
