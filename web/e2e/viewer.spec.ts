@@ -59,11 +59,11 @@ test("positions change between frames", async () => {
 test("raising the max contraction raises the displayed EF", async () => {
   await page.evaluate(() => window.cardiokin!.play(false));
   const efAt = async (maxContraction: number): Promise<number> => {
-    await page.evaluate((a) => {
+    await page.evaluate(async (a) => {
       const ck = window.cardiokin!;
       ck.setParam("maxContraction", a);
       ck.reset();
-      ck.advance(Math.round(ck.state().params.cycle / ck.state().params.dt) + 1); // one whole cycle
+      await ck.advance(Math.round(ck.state().params.cycle / ck.state().params.dt) + 1); // one whole cycle
     }, maxContraction);
     const s = await state();
     expect(s.ef.LV).not.toBeNull();
@@ -129,7 +129,7 @@ test("a drag moves the grabbed point and the heart recovers after release", asyn
   const rest = await page.evaluate((v) => window.cardiokin!.vertex(v), grabbed!);
   const shape = () => page.evaluate((v) => window.cardiokin!.shapeChange(v), grabbed!);
   await page.mouse.move(box.x + 0.75 * box.width, box.y + 0.45 * box.height, { steps: 5 });
-  await page.evaluate(() => window.cardiokin!.advance(40));
+  await page.evaluate(() => window.cardiokin!.advance(40)); // resolves once the page shows them
   const pulled = await page.evaluate((v) => window.cardiokin!.vertex(v), grabbed!);
   const deformed = await shape();
   await frames(2);
@@ -171,6 +171,29 @@ test("peeling shows a deeper layer with its fibres", async () => {
   await frames(2);
   expect((await state()).layerTriangles).toBe(0);
   await shot("07-activation");
+});
+
+test("the solver runs in a worker and gives the frames the page's own solver gives", async ({ browser }) => {
+  const other = await browser.newPage();
+  other.on("pageerror", (e) => errors.push(e.message));
+  await other.goto(`${process.env.CARDIOKIN_URL!}?solver=page`);
+  await other.waitForFunction(() => window.cardiokin !== undefined || window.cardiokinError !== undefined);
+  const params = await other.evaluate(() => window.cardiokin!.state().params);
+  const run = (p: Page) => p.evaluate(async (params) => {
+    const ck = window.cardiokin!;
+    ck.play(false);
+    for (const [name, value] of Object.entries(params)) ck.setParam(name as "dt", value as number);
+    ck.reset();
+    await ck.advance(30);
+    const s = ck.state();
+    return { solver: s.solver, checksum: s.positionsChecksum, time: s.time, volumes: s.volumes };
+  }, params);
+  const [worker, onPage] = [await run(page), await run(other)];
+  await other.close();
+  expect([worker.solver, onPage.solver]).toEqual(["worker", "page"]);
+  expect(worker.time).toBeGreaterThan(0);
+  expect({ ...worker, solver: "" }).toEqual({ ...onPage, solver: "" }); // bit for bit
+  await page.evaluate(() => window.cardiokin!.play(true));
 });
 
 test("the help overlay opens with h and closes with Escape", async () => {

@@ -1,10 +1,13 @@
-// Boots the page: the model (./model/model.json or ?model=URL) and cardiokin.wasm, then the
-// renderer, the panel and the frame loop.
+// Boots the page: the model (./model/model.json or ?model=URL) and cardiokin.wasm, the
+// solver (in a Web Worker; ?solver=page keeps it on the page), then the renderer, the panel
+// and the frame loop.
 
 import { fetchModel } from "./model/format";
 import { CardiokinWasm } from "./wasm/heart";
 import { ThreeRenderer } from "./render/three";
 import { Controller } from "./app/controller";
+import { initialParams } from "./app/solver";
+import { startSolver } from "./app/workerHost";
 import { makeHook, ViewerHook } from "./app/hook";
 import { Panel } from "./ui/panel";
 import { wirePointer } from "./ui/pointer";
@@ -28,15 +31,20 @@ function byId(id: string): HTMLElement {
 
 async function boot(): Promise<void> {
   const status = byId("status");
-  const modelUrl = new URLSearchParams(location.search).get("model") ?? "./model/model.json";
+  const query = new URLSearchParams(location.search);
+  const modelUrl = query.get("model") ?? "./model/model.json";
   status.textContent = `Loading ${modelUrl} …`;
-  const [wasm, model] = await Promise.all([CardiokinWasm.fetch("./cardiokin.wasm"), fetchModel(modelUrl)]);
+  const [module, model] = await Promise.all([CardiokinWasm.compile("./cardiokin.wasm"), fetchModel(modelUrl)]);
+  const wasm = await CardiokinWasm.load(module);
+  const where = query.get("solver") === "page" ? "page" : "worker";
+  const { host, notice } = await startSolver(module, wasm, model, initialParams(model), where);
+  if (notice) console.warn(`cardiokin: ${notice}`);
   const view = byId("view");
   const renderer = new ThreeRenderer(view);
   const overlay = document.createElement("canvas");
   overlay.id = "stroke";
   view.append(overlay);
-  const app = new Controller(wasm, model, renderer);
+  const app = new Controller(wasm, model, renderer, host);
   const help = byId("help");
   const toggleHelp = (show?: boolean) => (help.hidden = !(show ?? help.hidden));
   helpOverlay(help, () => toggleHelp(false));
@@ -47,7 +55,7 @@ async function boot(): Promise<void> {
   window.cardiokin = makeHook(app, () => firstFrame, (t) => panel.setTool(t), (p) => {
     if (app.clock.playing !== p) panel.togglePlay();
   });
-  status.textContent = "";
+  status.textContent = notice ?? "";
   let lastReadout = -Infinity;
   const loop = (now: number) => {
     try {

@@ -85,25 +85,25 @@ describe("Controller (headless)", () => {
     expect(r.frames.at(-1)!.layer).toBeNull();
   });
 
-  it("a drag pulls the grabbed vertex; release stops the force", () => {
+  it("a drag pulls the grabbed vertex; release stops the force", async () => {
     const { app, r } = controller();
     app.setParams({ maxContraction: 0 });
     const v = 63; // the corner (10, 10, 10)
     r.picked = { point: app.vertex(v), vertex: v };
     expect(app.grabAt(1, 1)).toBe(true);
     app.pullTo(1.6, 1); // 3 mm to the right in the view plane
-    app.advance(10);
+    await app.advance(10);
     const pulled = app.vertex(v);
     expect(pulled[0]).toBeGreaterThan(10.5); // mm: moved towards the target
     app.release();
     expect(app.grabbed()).toBeNull();
-    app.advance(100);
+    await app.advance(100);
     expect(app.shapeChange(v)).toBeLessThan(0.05 * Math.abs(pulled[0] - 10)); // recovered
   });
 
-  it("parameters take effect while it runs; a bad one changes nothing", () => {
+  it("parameters take effect while it runs; a bad one changes nothing", async () => {
     const { app } = controller();
-    app.advance(3);
+    await app.advance(3);
     expect(() => app.setParams({ iterations: 0 })).toThrowError();
     expect(app.params.iterations).toBe(5);
     app.setParams({ cycle: 2 });

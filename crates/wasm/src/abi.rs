@@ -6,7 +6,7 @@ use std::alloc::{alloc, dealloc, Layout};
 use std::cell::RefCell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::heart::{precision, weight_model, Heart, HeartInput, Params, Vec3};
+use crate::heart::{label_slot, precision, weight_model, Heart, HeartInput, Params, Vec3};
 use cardiokin_core::cavity::cavity_volume;
 use cardiokin_core::curve::{Curve, Kind};
 
@@ -257,6 +257,47 @@ pub unsafe extern "C" fn ck_heart_set_params(
             cycle,
             volume_preservation: volume_preservation != 0,
         })
+    })
+}
+
+/// Checks step parameters as `ck_heart_set_params` does, without a heart: a page whose
+/// solver runs in a worker refuses bad input at once, with the core's own message.
+#[no_mangle]
+pub extern "C" fn ck_check_params(
+    max_contraction: f64,
+    iterations: u32,
+    dt: f64,
+    damping: f64,
+    cycle: f64,
+    volume_preservation: u32,
+) -> i32 {
+    status("ck_heart_set_params", || {
+        Params {
+            max_contraction,
+            iterations,
+            dt,
+            damping,
+            cycle,
+            volume_preservation: volume_preservation != 0,
+        }
+        .check()
+    })
+}
+
+/// Checks a curve for `label` as `ck_heart_set_curve` does, without a heart.
+///
+/// # Safety
+/// `phases` and `values` must each hold `k` numbers.
+#[no_mangle]
+pub unsafe extern "C" fn ck_check_curve(label: u32, kind: u32, phases: *const f64, values: *const f64, k: u32) -> i32 {
+    status("ck_heart_set_curve", || {
+        label_slot(label)?;
+        new_curve(
+            kind,
+            slice("phases", phases, k as usize)?,
+            slice("values", values, k as usize)?,
+        )
+        .map(|_| ())
     })
 }
 

@@ -317,7 +317,7 @@ impl Heart {
     }
 }
 
-fn label_slot(label: u32) -> Result<usize, String> {
+pub(crate) fn label_slot(label: u32) -> Result<usize, String> {
     if label as usize >= LABELS {
         return Err(format!("label must be in 0..=255, got {label}"));
     }
@@ -336,7 +336,7 @@ pub struct Params {
 }
 
 impl Params {
-    fn check(&self) -> Result<(), String> {
+    pub(crate) fn check(&self) -> Result<(), String> {
         if !(0.0..1.0).contains(&self.max_contraction) {
             return Err(format!(
                 "max_contraction (A^mc) must be in [0, 1), got {}",

@@ -357,3 +357,44 @@ fn region_rings_widen_the_regions_keep_the_state_and_survive_a_weight_switch() {
         assert_eq!(ck_heart_region_rings(std::ptr::dangling_mut()), -1);
     }
 }
+
+#[test]
+fn the_checks_without_a_heart_agree_with_the_setters() {
+    let c = Cube::new();
+    let params = [
+        (0.3, 10, 0.01, 1.0, 1.0),
+        (1.0, 10, 0.01, 1.0, 1.0),
+        (0.3, 0, 0.01, 1.0, 1.0),
+        (0.3, 10, -0.01, 1.0, 1.0),
+        (0.3, 10, 0.01, 2.0, 1.0),
+        (0.3, 10, 0.01, 1.0, f64::NAN),
+    ];
+    // The first of each list is good, the others each break one rule.
+    for (i, (a, m, dt, d, cycle)) in params.into_iter().enumerate() {
+        let checked = ck_check_params(a, m, dt, d, cycle, 1);
+        let checked_msg = error();
+        let set = unsafe { ck_heart_set_params(c.h, a, m, dt, d, cycle, 1) };
+        assert_eq!(checked, set, "{a} {m} {dt} {d} {cycle}");
+        assert_eq!(set == 0, i == 0, "{a} {m} {dt} {d} {cycle}");
+        if set != 0 {
+            assert_eq!(checked_msg, error());
+        }
+    }
+    let curves: [(u32, u32, &[f64], &[f64]); 4] = [
+        (1, 0, &[0.0, 0.5], &[0.0, 1.0]),
+        (256, 0, &[0.0, 0.5], &[0.0, 1.0]),
+        (1, 7, &[0.0, 0.5], &[0.0, 1.0]),
+        (1, 0, &[0.5, 0.0], &[0.0, 1.0]),
+    ];
+    for (i, (label, kind, p, v)) in curves.into_iter().enumerate() {
+        let k = p.len() as u32;
+        let checked = unsafe { ck_check_curve(label, kind, p.as_ptr(), v.as_ptr(), k) };
+        let checked_msg = error();
+        let set = unsafe { ck_heart_set_curve(c.h, label, kind, p.as_ptr(), v.as_ptr(), k) };
+        assert_eq!(checked, set, "label {label} kind {kind} phases {p:?}");
+        assert_eq!(set == 0, i == 0, "label {label} kind {kind} phases {p:?}");
+        if set != 0 {
+            assert_eq!(checked_msg, error());
+        }
+    }
+}

@@ -3,23 +3,22 @@
 // sits behind an interface, so the logic can be driven by tests and the benchmark alike.
 
 import type { CurveSpec, HeartModel } from "../model/format";
-import { CardiokinWasm, DEFAULT_CURVE_LABEL, PreparedChamber, SolverParams, WasmHeart } from "../wasm/heart";
+import type { CardiokinWasm } from "../wasm/heart";
+import { initialCurves, initialParams, PageHost, Params, Report, SolverHost } from "./solver";
 import { Clock, phaseOf } from "../logic/clock";
 import { VolumeTracker } from "../logic/volumes";
 import { applyInterp, clipTriangles, Interp, planeDistances, sliceTets } from "../logic/slice";
 import { flip, Plane, planeFromStroke, Vec3 } from "../logic/plane";
-import { pullForces, rayPlane } from "../logic/drag";
-import { checksum, edgeLengths, meanPairDistance, neighbours, shapeChange, tetEdges, vertexStrain } from "../logic/mesh";
+import { rayPlane } from "../logic/drag";
+import { bounds, checksum, edgeLengths, meanPairDistance, neighbours, shapeChange, tetEdges, vertexStrain }
+  from "../logic/mesh";
 import { labelColours, rampColours, range } from "../logic/colors";
 import { deformedFibre, FibreMap, fibreMap } from "../logic/fibers";
 import type { Frame, Renderer, Soup } from "../render/types";
 
+export type { Params } from "./solver";
 export type ColourMode = "label" | "activation" | "contraction" | "strain";
 export type Tool = "orbit" | "cut" | "drag";
-
-export interface Params extends SolverParams {
-  anisotropic: boolean;
-}
 
 interface Grab {
   vertex: number;
@@ -29,12 +28,11 @@ interface Grab {
   target: Vec3;
 }
 
-/** Largest drag pull as a fraction of the heart's radius (a wild drag cannot fling it). */
-const MAX_PULL = 0.35;
-/** Fraction of the pull the unconstrained goal moves per frame (see logic/drag.ts). */
-const DRAG_GAIN = 0.25;
-/** Simulation time allowed per display frame, ms (the rest of a 60 Hz frame draws). */
-const SIM_BUDGET_MS = 12;
+/**
+ * Simulation time allowed per display job, ms: on the page, the rest of a 60 Hz frame
+ * draws; in a worker, a job's frames are shown once it ends, so one 60 Hz frame's worth.
+ */
+const SIM_BUDGET_MS = { page: 12, worker: 16 } as const;
 /** Lowest drawing resolution, as a fraction of the display's. */
 const MIN_SCALE = 0.5;
 /** How far the view turns after a cut to show the section face (rad, 35°). */
@@ -43,12 +41,11 @@ const SECTION_TURN = (35 * Math.PI) / 180;
 const MAX_FIBRES = 6000;
 
 export class Controller {
-  readonly heart: WasmHeart;
+  readonly solver: SolverHost;
   readonly clock: Clock;
   params: Params;
-  readonly curves = new Map<number, CurveSpec>();
+  readonly curves: Map<number, CurveSpec>;
   readonly trackers = new Map<string, VolumeTracker>();
-  private readonly chambers = new Map<string, PreparedChamber>();
   readonly centre: Vec3;
   readonly radius: number;
   // Connectivity is built on first use (drag, strain, fibres), not before the first frame.
@@ -71,8 +68,17 @@ export class Controller {
   private grab: Grab | null = null;
   frames = 0;
   steps = 0;
+  /** Reports shown: how often the drawn heart changed. */
+  updates = 0;
   fps = 0;
   simMs = 0;
+  // The heart as the last report left it (the solver may be in a worker).
+  private positions: Float64Array;
+  private contraction: Float64Array | null;
+  private t: number;
+  private readonly restVolumes: Float64Array;
+  /** Raised by every restart of the volume tracking: reports of older jobs are dropped. */
+  private generation = 0;
   private lastNow: number | null = null;
   private lastSimMs = 0;
   /** JavaScript time of one draw (smoothed), ms; the GPU's share comes on top. */
@@ -82,31 +88,29 @@ export class Controller {
   thickness = NaN;
   volumes: Record<string, number> = {};
 
-  constructor(readonly wasm: CardiokinWasm, readonly model: HeartModel, readonly renderer: Renderer) {
-    const s = model.solver;
-    this.params = {
-      maxContraction: s.maxContraction, iterations: s.stiffnessIterations, dt: s.dt,
-      damping: s.damping, cycle: model.cycle, volumePreservation: s.volumePreservation,
-      anisotropic: s.weights === "anisotropic",
-    };
-    this.heart = wasm.newHeart(model, this.params.anisotropic);
-    this.clock = new Clock(s.dt);
-    this.curves.set(DEFAULT_CURVE_LABEL, model.defaultCurve);
-    for (const [label, c] of model.curves) this.curves.set(label, c);
-    for (const [label, c] of this.curves) this.heart.setCurve(label, c);
-    for (const label of model.excludedLabels) this.heart.setExcluded(label, true);
-    this.heart.setParams(this.params);
-    for (const c of model.chambers) {
-      this.chambers.set(c.name, wasm.prepareChamber(c.triangles, c.openings));
-      this.trackers.set(c.name, new VolumeTracker(model.cycle));
-    }
+  /**
+   * The solver host must have been started with the model's initial parameters
+   * (solver.initialParams); without one, the solver runs on the page.
+   */
+  constructor(readonly wasm: CardiokinWasm, readonly model: HeartModel, readonly renderer: Renderer,
+              solver?: SolverHost) {
+    this.params = initialParams(model);
+    this.solver = solver ?? new PageHost(wasm, model, this.params);
+    this.clock = new Clock(this.params.dt);
+    this.curves = initialCurves(model);
+    for (const c of model.chambers) this.trackers.set(c.name, new VolumeTracker(model.cycle));
+    const first = this.solver.initial;
+    this.positions = first.positions;
+    this.contraction = first.contraction;
+    this.t = first.time;
+    this.restVolumes = first.volumes;
+    this.absorb([first]);
     const n = model.vertexCount;
     this.positions32 = new Float32Array(3 * n);
     this.colours = new Float32Array(3 * n);
     this.scratch = new Float32Array(n);
     [this.centre, this.radius] = bounds(model.positions);
     renderer.setModel(model.boundary, n, this.centre, this.radius, model.axis);
-    this.measure();
   }
 
   private mesh(): { edges: Uint32Array; restLengths: Float64Array; offsets: Uint32Array; indices: Uint32Array } {
@@ -127,34 +131,39 @@ export class Controller {
   }
 
   // -- simulation ------------------------------------------------------------------------
-  /**
-   * Runs `count` solver frames now (with the drag force and the readouts of each); with a
-   * budget (ms), stops once it is spent, so a slow machine beats in slow motion rather than
-   * at a frame rate too low to interact with.
-   */
-  advance(count: number, budgetMs = Infinity): void {
-    const start = performance.now();
-    let i = 0;
-    for (; i < count && (i === 0 || performance.now() - start < budgetMs); i++) {
-      this.applyGrab();
-      this.heart.step();
-      this.steps++;
-      this.measure();
-    }
-    this.lastSimMs = performance.now() - start;
-    if (i > 0) {
-      const ms = this.lastSimMs / i;
-      this.simMs = this.simMs === 0 ? ms : 0.9 * this.simMs + 0.1 * ms;
+  /** Runs exactly `count` solver frames (paused stepping, tests, the benchmark). */
+  async advance(count: number): Promise<void> {
+    await this.solver.run(this.job(count, Infinity));
+    this.absorb(this.solver.take());
+  }
+
+  private job(steps: number, budgetMs: number) {
+    return { steps, budgetMs, contraction: this.colourMode === "contraction", generation: this.generation };
+  }
+
+  /** Takes in the solver's reports: the latest state, and every frame's volumes. */
+  private absorb(reports: Report[]): void {
+    for (const r of reports) {
+      if (r.generation < this.generation) continue; // sent before a restart: stale
+      this.positions = r.positions;
+      this.t = r.time;
+      this.contraction = r.contraction ?? this.contraction;
+      this.record(r.times, r.volumes);
+      this.steps += r.steps;
+      this.updates++;
+      if (r.steps > 0) this.simMs = this.simMs === 0 ? r.simMs : 0.9 * this.simMs + 0.1 * r.simMs;
     }
   }
 
-  private measure(): void {
-    const t = this.heart.time();
-    const ptr = this.heart.positionsPtr();
-    for (const [name, prepared] of this.chambers) {
-      const v = this.wasm.cavityVolume(ptr, prepared);
-      this.volumes[name] = v;
-      this.trackers.get(name)?.add(t, v);
+  private record(times: Float64Array, volumes: Float64Array): void {
+    const names = [...this.trackers.keys()];
+    const k = names.length;
+    for (let i = 0; i < times.length; i++) {
+      names.forEach((name, j) => {
+        const v = volumes[i * k + j];
+        this.volumes[name] = v;
+        this.trackers.get(name)!.add(times[i], v);
+      });
     }
   }
 
@@ -163,7 +172,10 @@ export class Controller {
     const elapsed = this.lastNow === null ? 0 : now - this.lastNow;
     if (elapsed > 0) this.fps = this.fps === 0 ? 1000 / elapsed : 0.9 * this.fps + 100 / elapsed;
     this.lastNow = now;
-    this.advance(this.clock.advance(elapsed), SIM_BUDGET_MS);
+    const start = performance.now();
+    this.solver.request(this.job(this.clock.advance(elapsed), SIM_BUDGET_MS[this.solver.where]), this.clock.maxSteps);
+    this.absorb(this.solver.take());
+    this.lastSimMs = performance.now() - start;
     this.draw();
     if (elapsed > 0) this.adaptResolution(elapsed - this.lastSimMs);
   }
@@ -184,23 +196,24 @@ export class Controller {
   }
 
   time(): number {
-    return this.heart.time();
+    return this.t;
   }
 
   phase(): number {
-    return phaseOf(this.heart.time(), this.params.cycle);
+    return phaseOf(this.t, this.params.cycle);
   }
 
   /** Scrubbing: moves the clock; the shape follows on the next frames. */
   setTime(t: number): void {
-    this.heart.setTime(Math.max(0, t));
+    this.t = Math.max(0, t);
+    this.solver.send({ kind: "time", t: this.t });
     this.restartTracking();
   }
 
   setParams(change: Partial<Params>): void {
     const next = { ...this.params, ...change };
-    this.heart.setParams(next); // throws, naming the parameter, before anything changes
-    if (next.anisotropic !== this.params.anisotropic) this.heart.setAnisotropic(next.anisotropic);
+    this.wasm.checkParams(next); // throws, naming the parameter, before anything changes
+    this.solver.send({ kind: "params", params: next });
     this.params = next;
     this.clock.dt = next.dt;
     for (const tr of this.trackers.values()) tr.cycle = next.cycle;
@@ -209,19 +222,23 @@ export class Controller {
   }
 
   setCurve(label: number, curve: CurveSpec): void {
-    this.heart.setCurve(label, curve);
+    this.wasm.checkCurve(label, curve);
+    this.solver.send({ kind: "curve", label, curve });
     this.curves.set(label, curve);
     this.restartTracking();
   }
 
   private restartTracking(): void {
+    this.generation++;
     for (const tr of this.trackers.values()) tr.restart();
   }
 
-  /** Rest shape, time 0, no forces, no cut or peel. */
+  /** Rest shape, time 0, no forces, no cut or peel (known here without waiting for the solver). */
   resetState(): void {
     this.release();
-    this.heart.reset();
+    this.solver.send({ kind: "reset" });
+    this.positions = this.model.positions;
+    this.t = 0;
     this.cutPlane = null;
     this.setPeel(0);
     this.restartTracking();
@@ -229,7 +246,7 @@ export class Controller {
       tr.last = [];
       tr.summary = null;
     }
-    this.measure();
+    this.record(new Float64Array([0]), this.restVolumes);
   }
 
   ef(name: string): number | null {
@@ -291,6 +308,7 @@ export class Controller {
     const ring = indices.slice(offsets[v], offsets[v + 1]);
     const p = this.vertex(v);
     this.grab = { vertex: v, ring, planePoint: p, planeNormal: this.renderer.viewDirection(), target: p };
+    this.solver.send({ kind: "grab", grab: { vertex: v, ring, target: p } });
     return true;
   }
 
@@ -299,11 +317,13 @@ export class Controller {
     if (!this.grab) return;
     const r = this.renderer.ray(x, y);
     const hit = rayPlane(r.origin, r.dir, this.grab.planePoint, this.grab.planeNormal);
-    if (hit) this.grab.target = hit;
+    if (!hit) return;
+    this.grab.target = hit;
+    this.solver.send({ kind: "grab", grab: { vertex: this.grab.vertex, ring: this.grab.ring, target: hit } });
   }
 
   release(): void {
-    if (this.grab) this.heart.clearForces();
+    if (this.grab) this.solver.send({ kind: "grab", grab: null });
     this.grab = null;
   }
 
@@ -311,17 +331,9 @@ export class Controller {
     return this.grab?.vertex ?? null;
   }
 
-  private applyGrab(): void {
-    const g = this.grab;
-    if (!g) return;
-    const forces = pullForces(g.vertex, g.ring, this.vertex(g.vertex), g.target, this.model.masses,
-      this.params.dt, DRAG_GAIN, MAX_PULL * this.radius);
-    for (const f of forces) this.heart.setForce(f.vertex, f.force);
-  }
-
   /** The mean of all vertex positions (drags move the whole heart a little). */
   centroid(): Vec3 {
-    const p = this.heart.positions();
+    const p = this.positions;
     const c: Vec3 = [0, 0, 0];
     for (let i = 0; i < p.length; i++) c[i % 3] += p[i];
     const n = p.length / 3;
@@ -330,11 +342,11 @@ export class Controller {
 
   /** The shape's departure from rest around vertex v, mm (rigid motions excluded). */
   shapeChange(v: number): number {
-    return shapeChange(this.model.positions, this.heart.positions(), v);
+    return shapeChange(this.model.positions, this.positions, v);
   }
 
   vertex(i: number): Vec3 {
-    const p = this.heart.positions();
+    const p = this.positions;
     return [p[3 * i], p[3 * i + 1], p[3 * i + 2]];
   }
 
@@ -346,7 +358,7 @@ export class Controller {
   // -- drawing ---------------------------------------------------------------------------
   draw(): void {
     const start = performance.now();
-    const x64 = this.heart.positions();
+    const x64 = this.positions;
     const x = this.positions32;
     x.set(x64);
     const colours = this.updateColours(x);
@@ -380,7 +392,8 @@ export class Controller {
       const [lo, hi] = range(this.model.activation);
       rampColours(this.model.activation, lo, hi, this.colours);
     } else if (mode === "contraction") {
-      rampColours(this.heart.contraction(), 0, Math.max(1e-6, this.params.maxContraction), this.colours);
+      if (!this.contraction) return null; // until the solver's next report
+      rampColours(this.contraction, 0, Math.max(1e-6, this.params.maxContraction), this.colours);
     } else {
       // ±20 %: the span of fibre shortening and wall thickening in a beat.
       const { edges, restLengths } = this.mesh();
@@ -437,11 +450,11 @@ export class Controller {
   /** Wall thickness of the LV, mm (NaN for models without LV landmarks). */
   wallThickness(): number {
     const pairs = this.model.thicknessPairs;
-    return pairs ? meanPairDistance(this.heart.positions(), pairs) : NaN;
+    return pairs ? meanPairDistance(this.positions, pairs) : NaN;
   }
 
   positionsChecksum(): number {
-    return checksum(this.heart.positions());
+    return checksum(this.positions);
   }
 
   layerTriangles(): number {
@@ -463,17 +476,4 @@ function concat(a: Interp, b: Interp): Interp {
   out.w.set(a.w.subarray(0, a.count));
   out.w.set(b.w.subarray(0, b.count), a.count);
   return out;
-}
-
-function bounds(x: Float64Array): [Vec3, number] {
-  const lo = [Infinity, Infinity, Infinity];
-  const hi = [-Infinity, -Infinity, -Infinity];
-  for (let i = 0; i < x.length; i += 3) {
-    for (let c = 0; c < 3; c++) {
-      lo[c] = Math.min(lo[c], x[i + c]);
-      hi[c] = Math.max(hi[c], x[i + c]);
-    }
-  }
-  const centre: Vec3 = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
-  return [centre, Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) / 2];
 }

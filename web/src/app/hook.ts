@@ -11,6 +11,10 @@ export interface ViewerState {
   phase: number;
   frame: number;
   steps: number;
+  /** How often the drawn heart changed (solver reports taken in). */
+  updates: number;
+  /** Where the solver runs: "worker" (the default) or "page". */
+  solver: "worker" | "page";
   playing: boolean;
   params: Params;
   volumes: Record<string, number>;
@@ -33,7 +37,8 @@ export interface ViewerState {
 export interface ViewerHook {
   state(): ViewerState;
   setParam<K extends keyof Params>(name: K, value: Params[K]): void;
-  advance(steps: number): void;
+  /** Runs exactly `steps` solver frames; resolves once the page shows their result. */
+  advance(steps: number): Promise<void>;
   play(playing: boolean): void;
   setTool(tool: Tool): void;
   cut(x0: number, y0: number, x1: number, y1: number): boolean;
@@ -62,6 +67,8 @@ export function makeHook(app: Controller, firstFrame: () => number | null,
       phase: app.phase(),
       frame: app.frames,
       steps: app.steps,
+      updates: app.updates,
+      solver: app.solver.where,
       playing: app.clock.playing,
       params: { ...app.params },
       volumes: { ...app.volumes },

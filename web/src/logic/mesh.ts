@@ -88,3 +88,17 @@ export function shapeChange(rest: ArrayLike<number>, x: ArrayLike<number>, v: nu
   for (let i = 0; i < n; i++) sum += Math.abs(dist(x, i, v) - dist(rest, i, v));
   return sum / n;
 }
+
+/** The centre of the bounding box of x (3n) and half its diagonal. */
+export function bounds(x: ArrayLike<number>): [[number, number, number], number] {
+  const lo = [Infinity, Infinity, Infinity];
+  const hi = [-Infinity, -Infinity, -Infinity];
+  for (let i = 0; i < x.length; i += 3) {
+    for (let c = 0; c < 3; c++) {
+      lo[c] = Math.min(lo[c], x[i + c]);
+      hi[c] = Math.max(hi[c], x[i + c]);
+    }
+  }
+  const centre: [number, number, number] = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
+  return [centre, Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) / 2];
+}

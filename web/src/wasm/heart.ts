@@ -35,6 +35,9 @@ interface Exports {
   ck_heart_set_force(h: Ptr, vertex: number, fx: number, fy: number, fz: number): number;
   ck_heart_clear_forces(h: Ptr): void;
   ck_heart_reset(h: Ptr): void;
+  ck_check_params(maxContraction: number, iterations: number, dt: number, damping: number, cycle: number,
+                  volumePreservation: number): number;
+  ck_check_curve(label: number, kind: number, phases: Ptr, values: Ptr, k: number): number;
   ck_curve_eval(kind: number, phases: Ptr, values: Ptr, k: number, phase: number): number;
   ck_cavity_volume(positions: Ptr, tris: Ptr, k: number, loops: Ptr, loopLengths: Ptr, nLoops: number): number;
 }
@@ -73,8 +76,8 @@ export class CardiokinWasm {
   }
 
   /** Instantiates the module; any import it declares is stubbed to fail loudly. */
-  static async load(source: BufferSource): Promise<CardiokinWasm> {
-    const module = await WebAssembly.compile(source);
+  static async load(source: BufferSource | WebAssembly.Module): Promise<CardiokinWasm> {
+    const module = source instanceof WebAssembly.Module ? source : await WebAssembly.compile(source);
     const imports: Record<string, Record<string, WebAssembly.ImportValue>> = {};
     for (const imp of WebAssembly.Module.imports(module)) {
       imports[imp.module] ??= {};
@@ -85,10 +88,15 @@ export class CardiokinWasm {
     return new CardiokinWasm(await WebAssembly.instantiate(module, imports));
   }
 
-  static async fetch(url: string): Promise<CardiokinWasm> {
+  /** The compiled module at url: one compilation serves the page and its solver worker. */
+  static async compile(url: string): Promise<WebAssembly.Module> {
     const resp = await fetch(url);
     if (!resp.ok) throw new WasmError(`${url}: HTTP ${resp.status}`);
-    return CardiokinWasm.load(await resp.arrayBuffer());
+    return WebAssembly.compile(await resp.arrayBuffer());
+  }
+
+  static async fetch(url: string): Promise<CardiokinWasm> {
+    return CardiokinWasm.load(await CardiokinWasm.compile(url));
   }
 
   lastError(): string {
@@ -142,6 +150,19 @@ export class CardiokinWasm {
       }
     });
     return out;
+  }
+
+  /** Refuses parameters as WasmHeart.setParams would, with the core's message, without a heart. */
+  checkParams(p: SolverParams): void {
+    this.check(this.ex.ck_check_params(p.maxContraction, p.iterations, p.dt, p.damping, p.cycle,
+      p.volumePreservation ? 1 : 0), "parameters");
+  }
+
+  /** Refuses a curve as WasmHeart.setCurve would, without a heart. */
+  checkCurve(label: number, curve: CurveSpec): void {
+    const status = this.withArrays([new Float64Array(curve.phases), new Float64Array(curve.values)],
+      ([p, v]) => this.ex.ck_check_curve(label, KIND[curve.kind], p, v, curve.phases.length));
+    this.check(status, `curve of label ${label}`);
   }
 
   newHeart(model: HeartModel, anisotropic: boolean): WasmHeart {

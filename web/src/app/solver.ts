@@ -1,0 +1,215 @@
+// The simulated heart behind the viewer, wherever it runs. `SolverCore` steps the wasm heart
+// and measures each frame; a host runs it either in a Web Worker (`WorkerHost`, the page's
+// default: a slow solver frame never holds up the drawing, and the two use two cores) or
+// on the page itself (`PageHost`: tests, scripts, and the fallback where no worker starts).
+// Both take the same commands and give the same reports, so the controller above them does
+// not know which runs, and the same frames give bit-identical positions in either.
+
+import type { CurveSpec, HeartModel } from "../model/format";
+import { CardiokinWasm, DEFAULT_CURVE_LABEL, PreparedChamber, SolverParams, WasmHeart } from "../wasm/heart";
+import { pullForces } from "../logic/drag";
+import { bounds } from "../logic/mesh";
+import type { Vec3 } from "../logic/plane";
+
+export interface Params extends SolverParams {
+  anisotropic: boolean;
+}
+
+/** Largest drag pull as a fraction of the heart's radius (a wild drag cannot fling it). */
+export const MAX_PULL = 0.35;
+/** Fraction of the pull the unconstrained goal moves per frame (see logic/drag.ts). */
+export const DRAG_GAIN = 0.25;
+
+/** A pull on `vertex` and its 1-ring towards `target` (mm), recomputed every frame. */
+export interface Grab {
+  vertex: number;
+  ring: Uint32Array;
+  target: Vec3;
+}
+
+/** What changes the heart between frames, applied in the order sent. */
+export type Command =
+  | { kind: "params"; params: Params }
+  | { kind: "curve"; label: number; curve: CurveSpec }
+  | { kind: "time"; t: number }
+  | { kind: "reset" }
+  | { kind: "grab"; grab: Grab | null };
+
+/** Frames to run: up to `steps`, stopping once `budgetMs` is spent (at least one frame). */
+export interface Job {
+  /** Given by the host; a report carries its job's. */
+  id: number;
+  steps: number;
+  budgetMs: number;
+  /** Whether the report carries the contraction of every vertex (for its colours). */
+  contraction: boolean;
+  /** Echoed in the report: the controller drops reports of jobs sent before a restart. */
+  generation: number;
+}
+
+/** A job as the controller asks for it (the host numbers it). */
+export type JobSpec = Omit<Job, "id">;
+
+/** No frames: the state as it is, contraction included (a host's first report). */
+export const INITIAL_JOB: Job = { id: 0, steps: 0, budgetMs: 0, contraction: true, generation: 0 };
+
+/** The state after a job, and the chamber volumes after each of its frames. */
+export interface Report {
+  id: number;
+  generation: number;
+  steps: number;
+  time: number;
+  positions: Float64Array;
+  contraction: Float64Array | null;
+  /** Time after each frame (steps long; for a job of no frames, the current time). */
+  times: Float64Array;
+  /** Volumes (mm³) after each frame, the model's chambers in order, times.length × chambers. */
+  volumes: Float64Array;
+  /** Solver time per frame over the job, ms. */
+  simMs: number;
+}
+
+/** The parameters a model starts with (its solver defaults). */
+export function initialParams(model: HeartModel): Params {
+  const s = model.solver;
+  return {
+    maxContraction: s.maxContraction, iterations: s.stiffnessIterations, dt: s.dt,
+    damping: s.damping, cycle: model.cycle, volumePreservation: s.volumePreservation,
+    anisotropic: s.weights === "anisotropic",
+  };
+}
+
+/** The curves a model starts with: the default one, then one per label that has its own. */
+export function initialCurves(model: HeartModel): Map<number, CurveSpec> {
+  return new Map([[DEFAULT_CURVE_LABEL, model.defaultCurve], ...model.curves]);
+}
+
+/** One heart in one wasm instance, stepped and measured frame by frame. */
+export class SolverCore {
+  private readonly heart: WasmHeart;
+  private readonly chambers: PreparedChamber[];
+  private readonly maxPull: number;
+  private params: Params;
+  private grab: Grab | null = null;
+
+  constructor(private readonly wasm: CardiokinWasm, private readonly model: HeartModel, params: Params) {
+    this.heart = wasm.newHeart(model, params.anisotropic);
+    for (const [label, c] of initialCurves(model)) this.heart.setCurve(label, c);
+    for (const label of model.excludedLabels) this.heart.setExcluded(label, true);
+    this.heart.setParams(params);
+    this.params = params;
+    this.chambers = model.chambers.map((c) => wasm.prepareChamber(c.triangles, c.openings));
+    this.maxPull = MAX_PULL * bounds(model.positions)[1];
+  }
+
+  apply(c: Command): void {
+    switch (c.kind) {
+      case "params":
+        this.heart.setParams(c.params);
+        if (c.params.anisotropic !== this.params.anisotropic) this.heart.setAnisotropic(c.params.anisotropic);
+        this.params = c.params;
+        return;
+      case "curve":
+        this.heart.setCurve(c.label, c.curve);
+        return;
+      case "time":
+        this.heart.setTime(c.t);
+        return;
+      case "reset":
+        this.heart.reset();
+        return;
+      case "grab":
+        if (!c.grab) this.heart.clearForces();
+        this.grab = c.grab;
+    }
+  }
+
+  run(job: Job): Report {
+    const start = performance.now();
+    const k = this.chambers.length;
+    const times = new Float64Array(Math.max(1, job.steps));
+    const volumes = new Float64Array(times.length * k);
+    let i = 0;
+    for (; i < job.steps && (i === 0 || performance.now() - start < job.budgetMs); i++) {
+      this.pull();
+      this.heart.step();
+      this.measure(times, volumes, i);
+    }
+    const ms = performance.now() - start;
+    if (i === 0) this.measure(times, volumes, i++);
+    return {
+      id: job.id, generation: job.generation, steps: job.steps > 0 ? i : 0, time: this.heart.time(),
+      positions: this.heart.positions().slice(),
+      contraction: job.contraction ? this.heart.contraction().slice() : null,
+      times: times.slice(0, i), volumes: volumes.slice(0, i * k), simMs: job.steps > 0 ? ms / i : 0,
+    };
+  }
+
+  private measure(times: Float64Array, volumes: Float64Array, i: number): void {
+    times[i] = this.heart.time();
+    const ptr = this.heart.positionsPtr();
+    const k = this.chambers.length;
+    this.chambers.forEach((c, j) => (volumes[i * k + j] = this.wasm.cavityVolume(ptr, c)));
+  }
+
+  /** The drag force of this frame, from where the grabbed vertex is now. */
+  private pull(): void {
+    const g = this.grab;
+    if (!g) return;
+    const x = this.heart.positions();
+    const v = g.vertex;
+    const forces = pullForces(v, g.ring, [x[3 * v], x[3 * v + 1], x[3 * v + 2]], g.target, this.model.masses,
+      this.params.dt, DRAG_GAIN, this.maxPull);
+    for (const f of forces) this.heart.setForce(f.vertex, f.force);
+  }
+}
+
+/** Where the solver runs, as the controller sees it. */
+export interface SolverHost {
+  readonly where: "worker" | "page";
+  /** The state before any frame. */
+  readonly initial: Report;
+  /** Sends a command; it applies before any frame asked for after it. */
+  send(command: Command): void;
+  /**
+   * The display loop's frames: runs them now (page) or sends them (worker); a worker still
+   * busy with the last display job adds them to the next, at most `maxOwed` frames.
+   */
+  request(job: JobSpec, maxOwed: number): void;
+  /** Exactly `job.steps` frames (no budget); resolves once their report is in. */
+  run(job: JobSpec): Promise<void>;
+  /** The reports that came in since the last call, oldest first; throws the solver's error. */
+  take(): Report[];
+}
+
+/** The solver on the page's own thread: every call runs at once. */
+export class PageHost implements SolverHost {
+  readonly where = "page";
+  readonly initial: Report;
+  private readonly core: SolverCore;
+  private reports: Report[] = [];
+
+  constructor(wasm: CardiokinWasm, model: HeartModel, params: Params) {
+    this.core = new SolverCore(wasm, model, params);
+    this.initial = this.core.run(INITIAL_JOB);
+  }
+
+  send(command: Command): void {
+    this.core.apply(command);
+  }
+
+  request(job: JobSpec): void {
+    if (job.steps > 0) this.reports.push(this.core.run({ ...job, id: 0 }));
+  }
+
+  run(job: JobSpec): Promise<void> {
+    this.reports.push(this.core.run({ ...job, id: 0, budgetMs: Infinity }));
+    return Promise.resolve();
+  }
+
+  take(): Report[] {
+    const r = this.reports;
+    this.reports = [];
+    return r;
+  }
+}
