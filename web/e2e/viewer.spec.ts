@@ -12,10 +12,14 @@ const errors: string[] = [];
 const state = (): Promise<ViewerState> => page.evaluate(() => window.cardiokin!.state());
 const shot = (name: string) => page.screenshot({ path: `test-results/${name}.png` });
 const dist = (a: number[], b: number[]) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
-/** Waits until the page has drawn `count` more frames (the drawing follows every change). */
+/**
+ * Waits until the page has drawn `count` more frames, or one if paused: a paused heart is
+ * drawn only on a change, so the wait asks for one drawing of everything changed so far.
+ */
 async function frames(count: number): Promise<void> {
-  const start = (await state()).frame;
-  await page.waitForFunction((n) => window.cardiokin!.state().frame >= n, start + count);
+  const s = await state();
+  if (!s.playing) await page.evaluate(() => window.cardiokin!.redraw());
+  await page.waitForFunction((n) => window.cardiokin!.state().frame >= n, s.frame + (s.playing ? count : 1));
 }
 
 test.beforeAll(async ({ browser }) => {

@@ -50,6 +50,10 @@ async function boot(): Promise<void> {
   helpOverlay(help, () => toggleHelp(false));
   const panel = new Panel(byId("panel"), app, () => toggleHelp());
   wirePointer(view, overlay, app);
+  // Input may change what is drawn (the tools, the panel, the keys): redraw after it.
+  for (const type of ["pointerdown", "pointermove", "pointerup", "wheel", "keydown", "input"]) {
+    window.addEventListener(type, () => app.invalidate(), { capture: true, passive: true });
+  }
   wireKeys(app, panel, toggleHelp);
   let firstFrame: number | null = null;
   window.cardiokin = makeHook(app, () => firstFrame, (t) => panel.setTool(t), (p) => {

@@ -40,6 +40,9 @@ class RecordingRenderer implements Renderer {
   setScale(s: number): void {
     this.s = s;
   }
+  viewChanged(): boolean {
+    return false;
+  }
   drawnTriangles(): number {
     return 0;
   }
@@ -99,6 +102,29 @@ describe("Controller (headless)", () => {
     expect(app.grabbed()).toBeNull();
     await app.advance(100);
     expect(app.shapeChange(v)).toBeLessThan(0.05 * Math.abs(pulled[0] - 10)); // recovered
+  });
+
+  it("draws only when something changed: a report, a tool, the view; or every frame when asked", () => {
+    const { app, r } = controller();
+    app.tick(0); // the first picture
+    expect(r.frames.length).toBe(1);
+    app.clock.toggle(); // paused: no reports
+    app.tick(20);
+    app.tick(40);
+    expect(r.frames.length).toBe(1);
+    app.setColourMode("activation");
+    app.tick(60);
+    expect(r.frames.length).toBe(2);
+    app.drawEveryFrame = true;
+    app.tick(80);
+    app.tick(100);
+    expect(r.frames.length).toBe(4);
+    app.drawEveryFrame = false;
+    app.clock.toggle(); // beating: every frame brings a report
+    app.tick(120);
+    app.tick(140);
+    expect(r.frames.length).toBe(6);
+    expect(app.steps).toBe(4); // 20 ms a frame, dt = 10 ms
   });
 
   it("parameters take effect while it runs; a bad one changes nothing", async () => {

@@ -37,6 +37,9 @@ class NullRenderer implements Renderer {
     return 1;
   }
   setScale(): void {}
+  viewChanged(): boolean {
+    return false;
+  }
   drawnTriangles(): number {
     return 0;
   }
@@ -120,16 +123,22 @@ describe("the solver in a worker", () => {
     expect(app.steps).toBe(0);
   });
 
-  it("coalesces display frames asked for while a job is in flight, up to the cap", async () => {
+  it("coalesces display frames asked for while two jobs are in flight, up to the cap", async () => {
     const model = cube();
     const host = await workerHost(model);
     const job = { steps: 2, budgetMs: Infinity, contraction: false, generation: 0 };
     host.request(job, 4); // in flight
+    host.request(job, 4); // in flight, waiting in the worker
     host.request(job, 4);
     host.request(job, 4);
     host.request(job, 4); // owed 2 + 2 + 2, capped at 4
-    const got = await reports(host, 2);
-    expect(got.map((r) => r.steps)).toEqual([2, 4]);
+    const got = await reports(host, 3);
+    expect(got.map((r) => r.steps)).toEqual([2, 2, 4]);
+    host.request(job, 4);
+    host.request(job, 4);
+    host.request(job, 4); // owed, then discarded: a restart makes it moot
+    host.discard();
+    expect((await reports(host, 3)).map((r) => r.steps)).toEqual([2, 2]);
   });
 
   it("brings the solver's error to the page, with the core's message", async () => {

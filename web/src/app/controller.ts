@@ -56,8 +56,12 @@ export class Controller {
   private readonly colours: Float32Array;
   private readonly scratch: Float32Array;
   private coloursDirty = true;
-  colourMode: ColourMode = "label";
-  showFibres = false;
+  private colours_: ColourMode = "label";
+  private fibresShown = false;
+  /** Draw every display frame (the benchmark's drawing-only rate), not only on a change. */
+  drawEveryFrame = false;
+  /** Something drawn changed since the last draw (beyond the solver's reports and the view). */
+  private stale = true;
   tool: Tool = "orbit";
   cutPlane: Plane | null = null;
   peelDepth = 0;
@@ -130,6 +134,24 @@ export class Controller {
     return this.fibres;
   }
 
+  get colourMode(): ColourMode {
+    return this.colours_;
+  }
+
+  get showFibres(): boolean {
+    return this.fibresShown;
+  }
+
+  set showFibres(show: boolean) {
+    this.fibresShown = show;
+    this.invalidate();
+  }
+
+  /** The picture is out of date: the next display frame draws. */
+  invalidate(): void {
+    this.stale = true;
+  }
+
   // -- simulation ------------------------------------------------------------------------
   /** Runs exactly `count` solver frames (paused stepping, tests, the benchmark). */
   async advance(count: number): Promise<void> {
@@ -151,6 +173,7 @@ export class Controller {
       this.record(r.times, r.volumes);
       this.steps += r.steps;
       this.updates++;
+      this.stale = true;
       if (r.steps > 0) this.simMs = this.simMs === 0 ? r.simMs : 0.9 * this.simMs + 0.1 * r.simMs;
     }
   }
@@ -167,7 +190,11 @@ export class Controller {
     }
   }
 
-  /** One display frame at time `now` (ms): the steps real time asks for, then the drawing. */
+  /**
+   * One display frame at time `now` (ms): the steps real time asks for, then the drawing,
+   * only where something changed (a report came in, the view moved, a tool acted): a still
+   * picture costs nothing, and the CPU left over goes to the solver.
+   */
   tick(now: number): void {
     const elapsed = this.lastNow === null ? 0 : now - this.lastNow;
     if (elapsed > 0) this.fps = this.fps === 0 ? 1000 / elapsed : 0.9 * this.fps + 100 / elapsed;
@@ -176,6 +203,7 @@ export class Controller {
     this.solver.request(this.job(this.clock.advance(elapsed), SIM_BUDGET_MS[this.solver.where]), this.clock.maxSteps);
     this.absorb(this.solver.take());
     this.lastSimMs = performance.now() - start;
+    if (!(this.stale || this.drawEveryFrame || this.renderer.viewChanged())) return;
     this.draw();
     if (elapsed > 0) this.adaptResolution(elapsed - this.lastSimMs);
   }
@@ -193,6 +221,7 @@ export class Controller {
     else if (this.renderMs < 10 && scale < 1) this.renderer.setScale(Math.min(1, scale / 0.85));
     else return;
     this.sinceScale = 0;
+    this.stale = true;
   }
 
   time(): number {
@@ -230,6 +259,7 @@ export class Controller {
 
   private restartTracking(): void {
     this.generation++;
+    this.solver.discard();
     for (const tr of this.trackers.values()) tr.restart();
   }
 
@@ -239,6 +269,7 @@ export class Controller {
     this.solver.send({ kind: "reset" });
     this.positions = this.model.positions;
     this.t = 0;
+    this.invalidate();
     this.cutPlane = null;
     this.setPeel(0);
     this.restartTracking();
@@ -264,6 +295,7 @@ export class Controller {
     if (!plane) return false;
     this.cutPlane = plane;
     this.showSection();
+    this.invalidate();
     return true;
   }
 
@@ -276,16 +308,19 @@ export class Controller {
   flipCut(): void {
     if (!this.cutPlane) return;
     this.cutPlane = flip(this.cutPlane);
+    this.invalidate();
     this.renderer.turn(this.cutPlane.normal.map((v) => -v) as Vec3, 2 * SECTION_TURN);
   }
 
   clearCut(): void {
     this.cutPlane = null;
+    this.invalidate();
   }
 
   /** Shows only the myocardium at transmural depth >= depth (0 shows everything). */
   setPeel(depth: number): void {
     this.peelDepth = Math.min(0.98, Math.max(0, depth));
+    this.invalidate();
     if (this.peelDepth <= 0) {
       this.layer = null;
       this.layerSoup = null;
@@ -309,6 +344,7 @@ export class Controller {
     const p = this.vertex(v);
     this.grab = { vertex: v, ring, planePoint: p, planeNormal: this.renderer.viewDirection(), target: p };
     this.solver.send({ kind: "grab", grab: { vertex: v, ring, target: p } });
+    this.invalidate();
     return true;
   }
 
@@ -319,12 +355,14 @@ export class Controller {
     const hit = rayPlane(r.origin, r.dir, this.grab.planePoint, this.grab.planeNormal);
     if (!hit) return;
     this.grab.target = hit;
+    this.invalidate();
     this.solver.send({ kind: "grab", grab: { vertex: this.grab.vertex, ring: this.grab.ring, target: hit } });
   }
 
   release(): void {
     if (this.grab) this.solver.send({ kind: "grab", grab: null });
     this.grab = null;
+    this.invalidate();
   }
 
   grabbed(): number | null {
@@ -351,13 +389,15 @@ export class Controller {
   }
 
   setColourMode(mode: ColourMode): void {
-    this.colourMode = mode;
+    this.colours_ = mode;
     this.coloursDirty = true;
+    this.invalidate();
   }
 
   // -- drawing ---------------------------------------------------------------------------
   draw(): void {
     const start = performance.now();
+    this.stale = false;
     const x64 = this.positions;
     const x = this.positions32;
     x.set(x64);

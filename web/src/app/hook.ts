@@ -54,6 +54,10 @@ export interface ViewerHook {
   setPeel(depth: number): void;
   setColour(mode: ColourMode): void;
   setFibres(show: boolean): void;
+  /** Draws on the next display frame though nothing changed. */
+  redraw(): void;
+  /** Draws every display frame even when nothing changed (the benchmark's drawing-only rate). */
+  setDrawEveryFrame(on: boolean): void;
   reset(): void;
 }
 
@@ -107,6 +111,8 @@ export function makeHook(app: Controller, firstFrame: () => number | null,
     setPeel: (d) => app.setPeel(d),
     setColour: (m) => app.setColourMode(m),
     setFibres: (s) => (app.showFibres = s),
+    setDrawEveryFrame: (on) => (app.drawEveryFrame = on),
+    redraw: () => app.invalidate(),
     reset: () => app.resetState(),
   };
 }

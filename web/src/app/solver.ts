@@ -172,10 +172,12 @@ export interface SolverHost {
   /** Sends a command; it applies before any frame asked for after it. */
   send(command: Command): void;
   /**
-   * The display loop's frames: runs them now (page) or sends them (worker); a worker still
-   * busy with the last display job adds them to the next, at most `maxOwed` frames.
+   * The display loop's frames: runs them now (page) or sends them (worker); a worker with
+   * its display jobs still running adds them to the next, at most `maxOwed` frames.
    */
   request(job: JobSpec, maxOwed: number): void;
+  /** Forgets display frames asked for and not yet sent (a restart makes them moot). */
+  discard(): void;
   /** Exactly `job.steps` frames (no budget); resolves once their report is in. */
   run(job: JobSpec): Promise<void>;
   /** The reports that came in since the last call, oldest first; throws the solver's error. */
@@ -201,6 +203,8 @@ export class PageHost implements SolverHost {
   request(job: JobSpec): void {
     if (job.steps > 0) this.reports.push(this.core.run({ ...job, id: 0 }));
   }
+
+  discard(): void {} // nothing waits: every request ran at once
 
   run(job: JobSpec): Promise<void> {
     this.reports.push(this.core.run({ ...job, id: 0, budgetMs: Infinity }));

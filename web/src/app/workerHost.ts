@@ -1,7 +1,8 @@
 // The solver in a Web Worker: the page sends commands and jobs, the worker (worker.ts, which
 // only calls serveSolver) runs them in order on its own wasm instance and sends back one
-// report per job, its arrays transferred rather than copied. One display job is in flight
-// at a time, so a slow solver shows fewer, whole frames instead of falling behind.
+// report per job, its arrays transferred rather than copied. Two display jobs are in flight
+// at most: the worker finds the next one waiting when it ends one (it never idles while the
+// page draws), and a slow solver shows fewer, whole frames instead of falling behind.
 
 import type { HeartModel } from "../model/format";
 import { CardiokinWasm, WasmError } from "../wasm/heart";
@@ -23,6 +24,8 @@ type Reply =
   | { type: "report"; report: Report }
   | { type: "error"; id: number | null; message: string };
 
+/** Display jobs sent and not yet reported, at most. */
+const IN_FLIGHT = 2;
 /** How long the worker may take to build its heart before the page solves on its own. */
 const START_TIMEOUT_MS = 30_000;
 
@@ -62,7 +65,7 @@ export function serveSolver(port: Port): void {
 export class WorkerHost implements SolverHost {
   readonly where = "worker";
   private nextId = 1;
-  private displayJob: number | null = null;
+  private readonly displayJobs = new Set<number>();
   private owed: JobSpec | null = null;
   private reports: Report[] = [];
   private readonly waiting = new Map<number, { resolve: () => void; reject: (e: Error) => void }>();
@@ -94,11 +97,15 @@ export class WorkerHost implements SolverHost {
 
   request(job: JobSpec, maxOwed: number): void {
     if (job.steps <= 0) return;
-    if (this.displayJob === null) {
-      this.displayJob = this.post(job);
+    if (this.displayJobs.size < IN_FLIGHT) {
+      this.displayJobs.add(this.post(job));
       return;
     }
     this.owed = { ...job, steps: Math.min(maxOwed, (this.owed?.steps ?? 0) + job.steps) };
+  }
+
+  discard(): void {
+    this.owed = null;
   }
 
   run(job: JobSpec): Promise<void> {
@@ -125,9 +132,8 @@ export class WorkerHost implements SolverHost {
     const id = m.type === "report" ? m.report.id : m.id;
     if (m.type === "report") this.reports.push(m.report);
     else this.failure ??= new WasmError(m.message);
-    if (id !== null && id === this.displayJob) {
-      this.displayJob = null;
-      if (this.owed && !this.failure) this.displayJob = this.post(this.owed);
+    if (id !== null && this.displayJobs.delete(id)) {
+      if (this.owed && !this.failure) this.displayJobs.add(this.post(this.owed));
       this.owed = null;
     }
     const w = id === null ? undefined : this.waiting.get(id);

@@ -65,6 +65,7 @@ export class ThreeRenderer implements Renderer {
   private triangles = 0;
   private readonly fullRatio = Math.min(window.devicePixelRatio, 2);
   private ratio = 1;
+  private moved = true;
 
   constructor(private readonly container: HTMLElement) {
     this.renderer = new THREE.WebGLRenderer({ antialias: false, powerPreference: "high-performance" });
@@ -74,6 +75,7 @@ export class ThreeRenderer implements Renderer {
     container.appendChild(this.renderer.domElement);
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
     this.controls.enableDamping = false;
+    this.controls.addEventListener("change", () => (this.moved = true));
 
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x303848, 0.9));
     const light = new THREE.DirectionalLight(0xffffff, 2.2);
@@ -110,6 +112,7 @@ export class ThreeRenderer implements Renderer {
     this.renderer.domElement.style.height = "100%";
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this.moved = true;
   }
 
   setModel(boundary: Uint32Array, vertexCount: number, centre: Vec3, radius: number, axis: Vec3): void {
@@ -136,6 +139,7 @@ export class ThreeRenderer implements Renderer {
     this.camera.updateProjectionMatrix();
     this.controls.target.copy(centre);
     this.controls.update();
+    this.moved = true;
   }
 
   turn(towards: Vec3, angle: number): void {
@@ -146,6 +150,7 @@ export class ThreeRenderer implements Renderer {
     this.camera.up.applyAxisAngle(axis, angle);
     this.camera.position.copy(this.controls.target).add(offset);
     this.controls.update();
+    this.moved = true;
   }
 
   scale(): number {
@@ -156,6 +161,10 @@ export class ThreeRenderer implements Renderer {
     this.ratio = scale;
     this.renderer.setPixelRatio(this.fullRatio * scale);
     this.resize();
+  }
+
+  viewChanged(): boolean {
+    return this.moved;
   }
 
   setOrbit(enabled: boolean): void {
@@ -207,6 +216,7 @@ export class ThreeRenderer implements Renderer {
     this.triangles = surfaceTris + (frame.cap ? frame.cap.count / 3 : 0);
     this.controls.update();
     this.renderer.render(this.scene, this.camera);
+    this.moved = false;
   }
 
   /**

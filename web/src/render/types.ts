@@ -51,6 +51,8 @@ export interface Renderer {
   /** Drawing resolution as a fraction of the display's (1 = full). */
   scale(): number;
   setScale(scale: number): void;
+  /** Whether the view moved (orbit, turn, resize, scale) since the last draw. */
+  viewChanged(): boolean;
   /** Triangles drawn in the last frame (surface or layer, cap), for the test hook. */
   drawnTriangles(): number;
   canvas(): HTMLCanvasElement;

@@ -93,6 +93,11 @@ pub(super) struct Kernel<F> {
 }
 
 impl<F: Float> Kernel<F> {
+    /// The next fits start their rotations cold (no eigenvalue guess).
+    pub(super) fn cold_start(&mut self) {
+        self.fits.fill(RegionFit::default());
+    }
+
     /// `weights` are w_i^r in the CSR order of the regions.
     pub(super) fn new(setup: &Setup, weights: &[f64]) -> Self {
         let n = setup.rest.len();

@@ -120,6 +120,14 @@ impl Kernels {
             Precision::F64 => Kernels::F64(Kernel::new(setup, weights)),
         }
     }
+
+    /// Forgets the rotations' warm starts (the last frame's eigenvalues).
+    fn cold_start(&mut self) {
+        match self {
+            Kernels::F32(k) => k.cold_start(),
+            Kernels::F64(k) => k.cold_start(),
+        }
+    }
 }
 
 pub struct Solver {
@@ -297,6 +305,9 @@ impl Solver {
         if let Some(s) = &mut self.supports {
             s.reset_tracking();
         }
+        // The warm starts belong to the state they came from: a state set from outside
+        // gives the same frames whatever came before it (so a reset is exact).
+        self.kernel.cold_start();
         Ok(())
     }
 

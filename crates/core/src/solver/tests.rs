@@ -488,3 +488,30 @@ fn wider_regions_keep_rest_rigid_motion_volume_and_the_state() {
     assert_eq!(s.regions().members.len(), pairs);
     assert!(s.set_region_rings(0).is_err() && s.region_rings() == 1);
 }
+
+#[test]
+fn a_state_set_from_outside_gives_the_same_frames_whatever_came_before() {
+    for precision in [Precision::F32, Precision::F64] {
+        let mut s = solver(WeightModel::Anisotropic, 1);
+        s.set_precision(precision);
+        let (rest, still) = (s.positions().to_vec(), vec![[0.0; 3]; s.n_vertices()]);
+        let c: Vec<f64> = (0..s.n_vertices()).map(|i| (i % 7) as f64 / 7.0).collect();
+        let params = StepParams {
+            max_contraction: 0.3,
+            damping: 0.2,
+            ..Default::default()
+        };
+        let mut frames = |s: &mut Solver, count: usize| {
+            (0..count)
+                .map(|_| {
+                    s.step(&c, &params).unwrap();
+                    s.positions().to_vec()
+                })
+                .collect::<Vec<_>>()
+        };
+        let first = frames(&mut s, 4);
+        frames(&mut s, 7); // a history: the warm starts now differ from a fresh solver's
+        s.set_state(&rest, &still).unwrap();
+        assert_eq!(frames(&mut s, 4), first, "{precision:?}");
+    }
+}
