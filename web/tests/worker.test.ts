@@ -123,22 +123,18 @@ describe("the solver in a worker", () => {
     expect(app.steps).toBe(0);
   });
 
-  it("coalesces display frames asked for while two jobs are in flight, up to the cap", async () => {
+  it("sends display frames one per job, two in flight, the rest owed up to the cap", async () => {
     const model = cube();
     const host = await workerHost(model);
     const job = { steps: 2, budgetMs: Infinity, contraction: false, generation: 0 };
-    host.request(job, 4); // in flight
-    host.request(job, 4); // in flight, waiting in the worker
-    host.request(job, 4);
-    host.request(job, 4);
-    host.request(job, 4); // owed 2 + 2 + 2, capped at 4
-    const got = await reports(host, 3);
-    expect(got.map((r) => r.steps)).toEqual([2, 2, 4]);
-    host.request(job, 4);
-    host.request(job, 4);
-    host.request(job, 4); // owed, then discarded: a restart makes it moot
+    host.request(job, 4); // two jobs of one frame in flight
+    for (let i = 0; i < 4; i++) host.request(job, 4); // owed 2 + 2 + 2 + 2, capped at 4
+    const got = await reports(host, 7);
+    expect(got.map((r) => r.steps)).toEqual([1, 1, 1, 1, 1, 1]);
+    host.request(job, 4); // two in flight again
+    host.request(job, 4); // owed, then discarded: a restart makes them moot
     host.discard();
-    expect((await reports(host, 3)).map((r) => r.steps)).toEqual([2, 2]);
+    expect((await reports(host, 3)).map((r) => r.steps)).toEqual([1, 1]);
   });
 
   it("brings the solver's error to the page, with the core's message", async () => {

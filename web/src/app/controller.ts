@@ -28,11 +28,8 @@ interface Grab {
   target: Vec3;
 }
 
-/**
- * Simulation time allowed per display job, ms: on the page, the rest of a 60 Hz frame
- * draws; in a worker, a job's frames are shown once it ends, so one 60 Hz frame's worth.
- */
-const SIM_BUDGET_MS = { page: 12, worker: 16 } as const;
+/** Simulation time allowed per display frame on the page, ms (the rest of a 60 Hz frame draws). */
+const SIM_BUDGET_MS = 12;
 /** Lowest drawing resolution, as a fraction of the display's. */
 const MIN_SCALE = 0.5;
 /** How far the view turns after a cut to show the section face (rad, 35°). */
@@ -72,7 +69,7 @@ export class Controller {
   private grab: Grab | null = null;
   frames = 0;
   steps = 0;
-  /** Reports shown: how often the drawn heart changed. */
+  /** How often the drawn heart changed (takes of new reports; each is drawn). */
   updates = 0;
   fps = 0;
   simMs = 0;
@@ -165,14 +162,14 @@ export class Controller {
 
   /** Takes in the solver's reports: the latest state, and every frame's volumes. */
   private absorb(reports: Report[]): void {
-    for (const r of reports) {
-      if (r.generation < this.generation) continue; // sent before a restart: stale
+    const fresh = reports.filter((r) => r.generation === this.generation); // older: sent before a restart
+    if (fresh.length > 0) this.updates++;
+    for (const r of fresh) {
       this.positions = r.positions;
       this.t = r.time;
       this.contraction = r.contraction ?? this.contraction;
       this.record(r.times, r.volumes);
       this.steps += r.steps;
-      this.updates++;
       this.stale = true;
       if (r.steps > 0) this.simMs = this.simMs === 0 ? r.simMs : 0.9 * this.simMs + 0.1 * r.simMs;
     }
@@ -200,7 +197,7 @@ export class Controller {
     if (elapsed > 0) this.fps = this.fps === 0 ? 1000 / elapsed : 0.9 * this.fps + 100 / elapsed;
     this.lastNow = now;
     const start = performance.now();
-    this.solver.request(this.job(this.clock.advance(elapsed), SIM_BUDGET_MS[this.solver.where]), this.clock.maxSteps);
+    this.solver.request(this.job(this.clock.advance(elapsed), SIM_BUDGET_MS), this.clock.maxSteps);
     this.absorb(this.solver.take());
     this.lastSimMs = performance.now() - start;
     if (!(this.stale || this.drawEveryFrame || this.renderer.viewChanged())) return;

@@ -172,8 +172,8 @@ export interface SolverHost {
   /** Sends a command; it applies before any frame asked for after it. */
   send(command: Command): void;
   /**
-   * The display loop's frames: runs them now (page) or sends them (worker); a worker with
-   * its display jobs still running adds them to the next, at most `maxOwed` frames.
+   * The display loop's frames: runs them now (page, within the job's budget) or owes them
+   * (worker: sent one per job as the worker frees up; at most `maxOwed` owed).
    */
   request(job: JobSpec, maxOwed: number): void;
   /** Forgets display frames asked for and not yet sent (a restart makes them moot). */

@@ -1,8 +1,10 @@
 // The solver in a Web Worker: the page sends commands and jobs, the worker (worker.ts, which
 // only calls serveSolver) runs them in order on its own wasm instance and sends back one
-// report per job, its arrays transferred rather than copied. Two display jobs are in flight
-// at most: the worker finds the next one waiting when it ends one (it never idles while the
-// page draws), and a slow solver shows fewer, whole frames instead of falling behind.
+// report per job, its arrays transferred rather than copied. The display loop's frames go
+// one per job, two jobs in flight at most: the worker finds the next one waiting when it
+// ends one (it never idles while the page draws), every display frame finds the newest
+// state, and a slow solver falls into slow motion (frames owed are capped) rather than
+// behind.
 
 import type { HeartModel } from "../model/format";
 import { CardiokinWasm, WasmError } from "../wasm/heart";
@@ -66,7 +68,9 @@ export class WorkerHost implements SolverHost {
   readonly where = "worker";
   private nextId = 1;
   private readonly displayJobs = new Set<number>();
-  private owed: JobSpec | null = null;
+  /** Display frames asked for and not yet sent, and how the last request wanted them. */
+  private owed = 0;
+  private owedAs: JobSpec | null = null;
   private reports: Report[] = [];
   private readonly waiting = new Map<number, { resolve: () => void; reject: (e: Error) => void }>();
   private failure: Error | null = null;
@@ -97,15 +101,21 @@ export class WorkerHost implements SolverHost {
 
   request(job: JobSpec, maxOwed: number): void {
     if (job.steps <= 0) return;
-    if (this.displayJobs.size < IN_FLIGHT) {
-      this.displayJobs.add(this.post(job));
-      return;
-    }
-    this.owed = { ...job, steps: Math.min(maxOwed, (this.owed?.steps ?? 0) + job.steps) };
+    this.owed = Math.min(maxOwed, this.owed + job.steps);
+    this.owedAs = job;
+    this.feed();
   }
 
   discard(): void {
-    this.owed = null;
+    this.owed = 0;
+  }
+
+  /** Sends owed display frames, one per job, while fewer than IN_FLIGHT run. */
+  private feed(): void {
+    while (this.owed > 0 && this.owedAs && this.displayJobs.size < IN_FLIGHT && !this.failure) {
+      this.displayJobs.add(this.post({ ...this.owedAs, steps: 1 }));
+      this.owed--;
+    }
   }
 
   run(job: JobSpec): Promise<void> {
@@ -132,10 +142,7 @@ export class WorkerHost implements SolverHost {
     const id = m.type === "report" ? m.report.id : m.id;
     if (m.type === "report") this.reports.push(m.report);
     else this.failure ??= new WasmError(m.message);
-    if (id !== null && this.displayJobs.delete(id)) {
-      if (this.owed && !this.failure) this.displayJobs.add(this.post(this.owed));
-      this.owed = null;
-    }
+    if (id !== null && this.displayJobs.delete(id)) this.feed();
     const w = id === null ? undefined : this.waiting.get(id);
     if (w) {
       this.waiting.delete(id!);
