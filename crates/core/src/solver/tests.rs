@@ -501,7 +501,7 @@ fn a_state_set_from_outside_gives_the_same_frames_whatever_came_before() {
             damping: 0.2,
             ..Default::default()
         };
-        let mut frames = |s: &mut Solver, count: usize| {
+        let frames = |s: &mut Solver, count: usize| {
             (0..count)
                 .map(|_| {
                     s.step(&c, &params).unwrap();
