@@ -6,7 +6,7 @@ import { fileURLToPath } from "node:url";
 import { afterEach, beforeAll, describe, expect, it } from "vitest";
 import { Controller } from "../src/app/controller";
 import { initialParams, PageHost } from "../src/app/solver";
-import { Port, serveSolver, WorkerHost } from "../src/app/workerHost";
+import { Port, serveSolver, startSolver, WorkerHost } from "../src/app/workerHost";
 import { HeartModel, parseModel } from "../src/model/format";
 import type { Frame, Pick, Ray, Renderer } from "../src/render/types";
 import type { Vec3 } from "../src/logic/plane";
@@ -154,6 +154,14 @@ describe("the solver in a worker", () => {
     expect(app.params.dt).toBe(initialParams(model).dt);
     await app.advance(2);
     expect(app.steps).toBe(2);
+  });
+
+  it("falls back to the page, saying why, where no Web Worker exists (here: node)", async () => {
+    const model = cube();
+    const { host, notice } = await startSolver(module, wasm, model, initialParams(model), "worker");
+    expect(host.where).toBe("page");
+    expect(notice).toMatch(/no Web Workers here/);
+    expect((await startSolver(module, wasm, model, initialParams(model), "page")).notice).toBeNull();
   });
 
   it("a page host starts from the rest state with the volumes measured", () => {

@@ -163,16 +163,17 @@ export async function startSolver(module: WebAssembly.Module, wasm: CardiokinWas
   if (typeof Worker === "undefined") {
     return { host: new PageHost(wasm, model, params), notice: "no Web Workers here: the solver runs on the page" };
   }
-  const worker = new Worker(new URL("./worker.ts", import.meta.url), { type: "module" });
+  let worker: Worker | null = null;
   try {
+    worker = new Worker(new URL("./worker.ts", import.meta.url), { type: "module" }); // may throw (a policy)
     const failed = new Promise<never>((_, reject) => {
-      worker.onerror = (e) => reject(new WasmError(`the solver worker failed to load: ${e.message || "no reason given"}`));
+      worker!.onerror = (e) => reject(new WasmError(`the solver worker failed to load: ${e.message || "no reason given"}`));
     });
     const host = await Promise.race([WorkerHost.start(worker, module, model, params), failed]);
     worker.onerror = null;
     return { host, notice: null };
   } catch (err) {
-    worker.terminate();
+    worker?.terminate();
     const reason = err instanceof Error ? err.message : String(err);
     return { host: new PageHost(wasm, model, params), notice: `${reason}; the solver runs on the page` };
   }
