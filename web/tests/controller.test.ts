@@ -127,6 +127,16 @@ describe("Controller (headless)", () => {
     expect(app.steps).toBe(4); // 20 ms a frame, dt = 10 ms
   });
 
+  it("the frame rate counts the frames drawn: 50 fps beating at 20 ms a frame, 0 when still", () => {
+    const { app } = controller();
+    let t = 0;
+    for (; t <= 1200; t += 20) app.tick(t);
+    expect(app.fps).toBeCloseTo(50, 6);
+    app.clock.toggle();
+    for (; t <= 2400; t += 20) app.tick(t);
+    expect(app.fps).toBe(0);
+  });
+
   it("parameters take effect while it runs; a bad one changes nothing", async () => {
     const { app } = controller();
     await app.advance(3);

@@ -71,7 +71,9 @@ export class Controller {
   steps = 0;
   /** How often the drawn heart changed (takes of new reports; each is drawn). */
   updates = 0;
+  /** Frames drawn per second, over the last half second or more (0 while nothing changes). */
   fps = 0;
+  private fpsWindow: { start: number; frames: number } | null = null;
   simMs = 0;
   // The heart as the last report left it (the solver may be in a worker).
   private positions: Float64Array;
@@ -194,7 +196,7 @@ export class Controller {
    */
   tick(now: number): void {
     const elapsed = this.lastNow === null ? 0 : now - this.lastNow;
-    if (elapsed > 0) this.fps = this.fps === 0 ? 1000 / elapsed : 0.9 * this.fps + 100 / elapsed;
+    this.countFps(now);
     this.lastNow = now;
     const start = performance.now();
     this.solver.request(this.job(this.clock.advance(elapsed), SIM_BUDGET_MS), this.clock.maxSteps);
@@ -203,6 +205,16 @@ export class Controller {
     if (!(this.stale || this.drawEveryFrame || this.renderer.viewChanged())) return;
     this.draw();
     if (elapsed > 0) this.adaptResolution(elapsed - this.lastSimMs);
+  }
+
+  private countFps(now: number): void {
+    const w = this.fpsWindow;
+    if (w === null || now < w.start) {
+      this.fpsWindow = { start: now, frames: this.frames };
+    } else if (now - w.start >= 500) {
+      this.fps = ((this.frames - w.frames) * 1000) / (now - w.start);
+      this.fpsWindow = { start: now, frames: this.frames };
+    }
   }
 
   /**

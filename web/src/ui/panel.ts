@@ -138,7 +138,8 @@ export class Panel {
     }
     const w = app.wallThickness();
     if (Number.isFinite(w)) rows.push(["thickness", "LV wall", `${w.toFixed(2)} mm`]);
-    rows.push(["fps", "Frame rate", `${app.fps.toFixed(0)} fps`]);
+    rows.push(["fps", "Frame rate (drawn)", `${app.fps.toFixed(0)} fps`]);
+    rows.push(["solver", "Solver", app.solver.where === "worker" ? "in a worker" : "on the page"]);
     rows.push(["sim-ms", "Simulation", `${app.simMs.toFixed(2)} ms/frame`]);
     this.readouts.replaceChildren(...rows.flatMap(([id, k, v]) => [el("dt", {}, k), el("dd", { id }, v)]));
   }
