@@ -80,6 +80,7 @@ test-rust: toolchain
 	cargo test -p cardiokin-core -p cardiokin-wasm --release
 	cargo build -p cardiokin-core --release --target wasm32-unknown-unknown --no-default-features
 	cargo clippy -p cardiokin-wasm --release --target wasm32-unknown-unknown -- -D warnings
+	cargo clippy -p cardiokin-core --release --target aarch64-unknown-linux-gnu -- -D warnings
 
 lint: $(STAMP)
 	$(BIN)/ruff check python tests examples
