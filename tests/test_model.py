@@ -262,6 +262,15 @@ def test_bad_density(value: float) -> None:
     raises(InputError, r"density must be positive and finite", density=value)
 
 
+def test_density_beyond_the_float_range_is_refused() -> None:
+    raises(InputError, r"density 10{309} is beyond the floating-point range", density=10**309)
+
+
+def test_density_whose_masses_overflow_is_refused() -> None:
+    # Finite, but density times a tet's volume is not: the lumped masses would be infinite.
+    raises(InputError, r"gives vertex \d+ an infinite mass", r"the masses overflow", density=1e308)
+
+
 @pytest.mark.parametrize("value", ["1e-3", None, True])
 def test_density_must_be_number(value: Any) -> None:
     raises(InputError, r"density must be a number", density=value)

@@ -143,7 +143,10 @@ def _validate_density(density: Any) -> float:
     if isinstance(density, bool) or not isinstance(density, (int, float, np.integer,
                                                                np.floating)):
         raise InputError(f"density must be a number (g/mm³), got {type(density).__name__}")
-    value = float(density)
+    try:
+        value = float(density)
+    except OverflowError:
+        raise InputError(f"density {density} is beyond the floating-point range (g/mm³)") from None
     if not np.isfinite(value) or value <= 0:
         raise InputError(f"density must be positive and finite (g/mm³), got {value}")
     return value
@@ -241,9 +244,14 @@ def _validate_axis(axis: Any) -> FloatArray | None:
 
 def lumped_masses(points: FloatArray, tets: IntArray, density: float) -> FloatArray:
     """m_i = density · Σ_{tets ∋ i} V_tet / 4 (g), each tet's mass split over its corners."""
-    share = np.abs(tet_volumes(points, tets)) * (density / 4.0)
-    masses = np.zeros(len(points), dtype=np.float64)
-    np.add.at(masses, tets.ravel(), np.repeat(share, 4))
+    with np.errstate(over="ignore"):
+        share = np.abs(tet_volumes(points, tets)) * (density / 4.0)
+        masses = np.zeros(len(points), dtype=np.float64)
+        np.add.at(masses, tets.ravel(), np.repeat(share, 4))
+    bad = np.flatnonzero(~np.isfinite(masses))
+    if bad.size:
+        raise InputError(f"density {density} g/mm³ gives vertex {bad[0]} an infinite mass "
+                         f"({bad.size} such vertices): the masses overflow")
     return masses
 
 
