@@ -15,7 +15,13 @@ from cardiokin.figures.clinical import plot_bulls_eye, plot_volume_time
 from cardiokin.geometry import lv_cylinder
 from cardiokin.labels import SEPTUM
 from cardiokin.landmarks import tricuspid_ring
-from cardiokin.measures.aha import N_SEGMENTS, AHASegments, SegmentStrains, lv_tissue
+from cardiokin.measures.aha import (
+    N_SEGMENTS,
+    AHASegments,
+    SegmentStrains,
+    _thickness_ratio,
+    lv_tissue,
+)
 from cardiokin.measures.clinical import ClinicalMeasures, peak_twist_rate
 from cardiokin.measures.lv import LVMeasures
 from cardiokin.model import Model
@@ -143,6 +149,27 @@ def test_shear_does_not_count_as_thickening() -> None:
     normal_x = np.abs(strains.tet_normal[:, 0]) > 1.0 - 1e-12
     assert normal_x.any()
     assert np.allclose(radial[normal_x], 0.0, atol=REL)
+
+
+def test_a_wall_flattened_to_no_volume_has_radial_strain_minus_one_instead_of_failing() -> None:
+    # Every point pressed onto the plane z = 0: each tet's F is singular (the inverse the
+    # definition uses does not exist), and a tet of no volume is a layer of no thickness.
+    model = cylinder_lv()
+    strains = SegmentStrains(LVMeasures(model))
+    x = model.points.copy()
+    x[:, 2] = 0.0
+    assert np.array_equal(strains.radial_strain(model.points, x), np.full(len(strains.tets), -1.0))
+
+
+def test_thickness_ratio_is_one_over_the_inverse_transpose_on_the_normal() -> None:
+    # The cofactor form against its definition 1/|F⁻ᵀ n|, on random invertible F.
+    rng = np.random.default_rng(7)
+    f = rng.normal(size=(50, 3, 3)) + 2.0 * np.eye(3)
+    n = rng.normal(size=(50, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    direct = 1.0 / np.linalg.norm(np.einsum("kij,kj->ki", np.linalg.inv(f).transpose(0, 2, 1), n),
+                                  axis=1)
+    assert np.allclose(_thickness_ratio(f, n), direct, rtol=1e-12, atol=0.0)
 
 
 # -- TAPSE, apex displacement, twist rate ---------------------------------------------

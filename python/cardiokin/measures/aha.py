@@ -182,8 +182,7 @@ class SegmentStrains:
         """Per LV tet: the wall-thickness change t/t0 − 1 (see the module docstring)."""
         dm = _edges(_positions(reference, self.n_vertices, "reference"), self.tets)
         ds = _edges(_positions(deformed, self.n_vertices, "deformed"), self.tets)
-        inverse_t = np.linalg.inv(ds @ np.linalg.inv(dm)).transpose(0, 2, 1)
-        return 1.0 / _norm(inverse_t, self.tet_normal) - 1.0
+        return _thickness_ratio(ds @ np.linalg.inv(dm), self.tet_normal) - 1.0
 
     def segment_strains(self, reference: ArrayLike, deformed: ArrayLike
                         ) -> dict[str, FloatArray]:
@@ -213,6 +212,21 @@ def _edges(x: FloatArray, cells: IntArray) -> FloatArray:
     """Edge matrices (k, 3, c − 1) of triangles or tets: columns x1 − x0, x2 − x0, ..."""
     p = x[cells]
     return np.asarray((p[:, 1:] - p[:, :1]).transpose(0, 2, 1), dtype=np.float64)
+
+
+def _thickness_ratio(f: FloatArray, normal: FloatArray) -> FloatArray:
+    """t/t0 = 1/|F⁻ᵀ n| = |det F| / |cof(F) n| of a layer with unit normal n, per matrix F.
+
+    Written with the cofactor matrix (F⁻ᵀ = cof F / det F), so that a tet the beat has
+    flattened to no volume (det F = 0, where F has no inverse) counts as a layer of no
+    thickness (ratio 0) instead of stopping the summary. (Where det F ≠ 0, cof F n ≠ 0.)
+    """
+    a, b, c = f[:, :, 0], f[:, :, 1], f[:, :, 2]
+    cof = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=2)
+    det = np.abs(np.einsum("ki,ki->k", a, cof[:, :, 0]))
+    length = _norm(cof, normal)
+    flat = det == 0.0
+    return np.where(flat, 0.0, det / np.where(flat, 1.0, length))
 
 
 def _norm(matrices: FloatArray, vectors: FloatArray) -> FloatArray:
