@@ -4,52 +4,10 @@ import { fileURLToPath } from "node:url";
 import { beforeAll, describe, expect, it } from "vitest";
 import { Controller } from "../src/app/controller";
 import { parseModel } from "../src/model/format";
-import type { Frame, Pick, Ray, Renderer } from "../src/render/types";
-import type { Vec3 } from "../src/logic/plane";
 import { CardiokinWasm } from "../src/wasm/heart";
 import { cubeGrid } from "./meshes";
 import { modelFiles } from "./modelFile";
-
-/** Looks along −z from z = 100 with an orthographic view of the square −1..1 → 0..10 mm. */
-class RecordingRenderer implements Renderer {
-  frames: Frame[] = [];
-  picked: Pick | null = null;
-  private s = 1;
-  setModel(): void {}
-  draw(frame: Frame): void {
-    this.frames.push({ ...frame, cap: frame.cap && { ...frame.cap } });
-  }
-  pick(): Pick | null {
-    return this.picked;
-  }
-  ray(x: number, y: number): Ray {
-    return { origin: [5 + 5 * x, 5 + 5 * y, 100], dir: [0, 0, -1] };
-  }
-  viewDirection(): Vec3 {
-    return [0, 0, -1];
-  }
-  project(p: Vec3): [number, number] {
-    return [(p[0] - 5) / 5, (p[1] - 5) / 5];
-  }
-  resetView(): void {}
-  turn(): void {}
-  setOrbit(): void {}
-  scale(): number {
-    return this.s;
-  }
-  setScale(s: number): void {
-    this.s = s;
-  }
-  viewChanged(): boolean {
-    return false;
-  }
-  drawnTriangles(): number {
-    return 0;
-  }
-  canvas(): HTMLCanvasElement {
-    throw new Error("no canvas in the headless tests");
-  }
-}
+import { RecordingRenderer } from "./renderer";
 
 let wasm: CardiokinWasm;
 beforeAll(async () => {

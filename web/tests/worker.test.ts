@@ -8,45 +8,10 @@ import { Controller } from "../src/app/controller";
 import { initialParams, PageHost } from "../src/app/solver";
 import { Port, serveSolver, startSolver, WorkerHost } from "../src/app/workerHost";
 import { HeartModel, parseModel } from "../src/model/format";
-import type { Frame, Pick, Ray, Renderer } from "../src/render/types";
-import type { Vec3 } from "../src/logic/plane";
 import { CardiokinWasm } from "../src/wasm/heart";
 import { cubeGrid } from "./meshes";
 import { modelFiles } from "./modelFile";
-
-class NullRenderer implements Renderer {
-  picked: Pick | null = null;
-  setModel(): void {}
-  draw(_frame: Frame): void {}
-  pick(): Pick | null {
-    return this.picked;
-  }
-  ray(x: number, y: number): Ray {
-    return { origin: [5 + 5 * x, 5 + 5 * y, 100], dir: [0, 0, -1] };
-  }
-  viewDirection(): Vec3 {
-    return [0, 0, -1];
-  }
-  project(): [number, number] {
-    return [0, 0];
-  }
-  resetView(): void {}
-  turn(): void {}
-  setOrbit(): void {}
-  scale(): number {
-    return 1;
-  }
-  setScale(): void {}
-  viewChanged(): boolean {
-    return false;
-  }
-  drawnTriangles(): number {
-    return 0;
-  }
-  canvas(): HTMLCanvasElement {
-    throw new Error("no canvas in the headless tests");
-  }
-}
+import { RecordingRenderer } from "./renderer";
 
 let module: WebAssembly.Module;
 let wasm: CardiokinWasm;
@@ -84,13 +49,13 @@ async function reports(host: WorkerHost, count = 1): Promise<ReturnType<WorkerHo
 describe("the solver in a worker", () => {
   it("gives the frames the page gives, bit for bit, through parameters, a drag and a reset", async () => {
     const model = cube();
-    const apps = [new Controller(wasm, model, new NullRenderer()),
-      new Controller(wasm, model, new NullRenderer(), await workerHost(model))];
+    const apps = [new Controller(wasm, model, new RecordingRenderer()),
+      new Controller(wasm, model, new RecordingRenderer(), await workerHost(model))];
     expect(apps.map((a) => a.solver.where)).toEqual(["page", "worker"]);
     const script = async (app: Controller) => {
       app.setParams({ maxContraction: 0.3, iterations: 7 });
       await app.advance(12);
-      (app.renderer as NullRenderer).picked = { point: app.vertex(63), vertex: 63 };
+      (app.renderer as RecordingRenderer).picked = { point: app.vertex(63), vertex: 63 };
       app.grabAt(1, 1);
       app.pullTo(1.6, 1);
       await app.advance(8);
@@ -110,7 +75,7 @@ describe("the solver in a worker", () => {
   it("drops the report of a job sent before a reset, so the rest shape shows at once", async () => {
     const model = cube();
     const host = await workerHost(model);
-    const app = new Controller(wasm, model, new NullRenderer(), host);
+    const app = new Controller(wasm, model, new RecordingRenderer(), host);
     app.setParams({ maxContraction: 0.5 });
     const rest = app.positionsChecksum();
     app.tick(0);
@@ -148,7 +113,7 @@ describe("the solver in a worker", () => {
 
   it("refuses bad input on the page before it reaches the worker", async () => {
     const model = cube();
-    const app = new Controller(wasm, model, new NullRenderer(), await workerHost(model));
+    const app = new Controller(wasm, model, new RecordingRenderer(), await workerHost(model));
     expect(() => app.setParams({ dt: -1 })).toThrowError(/dt/);
     expect(() => app.setCurve(300, model.defaultCurve)).toThrowError(/label must be in 0..=255/);
     expect(app.params.dt).toBe(initialParams(model).dt);

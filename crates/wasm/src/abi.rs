@@ -220,12 +220,7 @@ pub unsafe extern "C" fn ck_heart_set_curve(
 ) -> i32 {
     status("ck_heart_set_curve", || {
         let heart = heart(h)?;
-        let curve = new_curve(
-            kind,
-            slice("phases", phases, k as usize)?,
-            slice("values", values, k as usize)?,
-        )?;
-        heart.set_curve(label, curve)
+        heart.set_curve(label, abi_curve(kind, phases, values, k)?)
     })
 }
 
@@ -248,16 +243,27 @@ pub unsafe extern "C" fn ck_heart_set_params(
     cycle: f64,
     volume_preservation: u32,
 ) -> i32 {
-    status("ck_heart_set_params", || {
-        heart(h)?.set_params(Params {
-            max_contraction,
-            iterations,
-            dt,
-            damping,
-            cycle,
-            volume_preservation: volume_preservation != 0,
-        })
-    })
+    let p = step_params(max_contraction, iterations, dt, damping, cycle, volume_preservation);
+    status("ck_heart_set_params", || heart(h)?.set_params(p))
+}
+
+/// The step parameters as the ABI passes them (`volume_preservation`: 0 off, else on).
+fn step_params(
+    max_contraction: f64,
+    iterations: u32,
+    dt: f64,
+    damping: f64,
+    cycle: f64,
+    volume_preservation: u32,
+) -> Params {
+    Params {
+        max_contraction,
+        iterations,
+        dt,
+        damping,
+        cycle,
+        volume_preservation: volume_preservation != 0,
+    }
 }
 
 /// Checks step parameters as `ck_heart_set_params` does, without a heart: a page whose
@@ -271,17 +277,8 @@ pub extern "C" fn ck_check_params(
     cycle: f64,
     volume_preservation: u32,
 ) -> i32 {
-    status("ck_heart_set_params", || {
-        Params {
-            max_contraction,
-            iterations,
-            dt,
-            damping,
-            cycle,
-            volume_preservation: volume_preservation != 0,
-        }
-        .check()
-    })
+    let p = step_params(max_contraction, iterations, dt, damping, cycle, volume_preservation);
+    status("ck_heart_set_params", || p.check())
 }
 
 /// Checks a curve for `label` as `ck_heart_set_curve` does, without a heart.
@@ -292,12 +289,7 @@ pub extern "C" fn ck_check_params(
 pub unsafe extern "C" fn ck_check_curve(label: u32, kind: u32, phases: *const f64, values: *const f64, k: u32) -> i32 {
     status("ck_heart_set_curve", || {
         label_slot(label)?;
-        new_curve(
-            kind,
-            slice("phases", phases, k as usize)?,
-            slice("values", values, k as usize)?,
-        )
-        .map(|_| ())
+        abi_curve(kind, phases, values, k).map(|_| ())
     })
 }
 
@@ -482,7 +474,16 @@ pub unsafe extern "C" fn ck_heart_reset(h: *mut Heart) -> i32 {
 
 // -- stateless helpers ----------------------------------------------------------------------
 
-fn new_curve(kind: u32, phases: &[f64], values: &[f64]) -> Result<Curve, String> {
+/// The curve of `k` knots at `phases` and `values` (kind 0 linear, 1 smooth), checked.
+///
+/// # Safety
+/// `phases` and `values` must point to `k` numbers each (null, alignment and bounds are
+/// checked).
+unsafe fn abi_curve(kind: u32, phases: *const f64, values: *const f64, k: u32) -> Result<Curve, String> {
+    let (phases, values) = (
+        slice("phases", phases, k as usize)?,
+        slice("values", values, k as usize)?,
+    );
     Kind::from_code(kind)
         .and_then(|kind| Curve::new(kind, phases, values))
         .map_err(|e| e.to_string())
@@ -495,12 +496,7 @@ fn new_curve(kind: u32, phases: &[f64], values: &[f64]) -> Result<Curve, String>
 #[no_mangle]
 pub unsafe extern "C" fn ck_curve_eval(kind: u32, phases: *const f64, values: *const f64, k: u32, phase: f64) -> f64 {
     guard("ck_curve_eval", f64::NAN, || {
-        let curve = new_curve(
-            kind,
-            slice("phases", phases, k as usize)?,
-            slice("values", values, k as usize)?,
-        )?;
-        Ok(curve.eval(phase))
+        Ok(abi_curve(kind, phases, values, k)?.eval(phase))
     })
 }
 
