@@ -8,9 +8,11 @@ pub const CHUNK: usize = 256;
 const _: () = assert!(CHUNK.is_multiple_of(crate::lanes::MAX_LANES));
 
 #[cfg(feature = "parallel")]
-pub struct Pool(Option<rayon::ThreadPool>);
+#[derive(Clone)]
+pub struct Pool(Option<std::sync::Arc<rayon::ThreadPool>>);
 
 #[cfg(not(feature = "parallel"))]
+#[derive(Clone)]
 pub struct Pool;
 
 impl Pool {
@@ -25,7 +27,7 @@ impl Pool {
                 .num_threads(threads)
                 .build()
                 .map_err(|e| e.to_string())?;
-            Ok(Pool(Some(pool)))
+            Ok(Pool(Some(std::sync::Arc::new(pool))))
         }
         #[cfg(not(feature = "parallel"))]
         {
@@ -45,7 +47,21 @@ impl Pool {
         }
     }
 
-    /// Calls `f(first_index, chunk)` for consecutive chunks of `out`.
+    /// Runs `f` on one of the pool's threads, so that the loops inside it fork from within
+    /// the pool instead of each being injected from outside: an injection wakes a thread
+    /// and parks the caller, and the pool's injection queue allocates a block every 64
+    /// jobs. A frame run this way hands over between threads only at its loops' joins and
+    /// allocates nothing (`tests/allocation.rs`).
+    pub fn run<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        #[cfg(feature = "parallel")]
+        if let Some(pool) = &self.0 {
+            return pool.install(f);
+        }
+        f()
+    }
+
+    /// Calls `f(first_index, chunk)` for consecutive chunks of `out` (inline inside `run`:
+    /// `install` on the pool's own thread calls straight through).
     pub fn for_chunks<T: Send, F>(&self, out: &mut [T], f: F)
     where
         F: Fn(usize, &mut [T]) + Sync,

@@ -344,6 +344,12 @@ impl Solver {
     /// Advances one frame with contraction c_r ∈ [0, 1] per region. On error the state is
     /// unchanged.
     pub fn step(&mut self, contraction: &[f64], params: &StepParams) -> Result<(), CoreError> {
+        let pool = self.pool.clone(); // a reference count, not a copy of the pool
+        pool.run(|| self.frame(contraction, params))
+    }
+
+    /// `step`'s body, on a thread of the pool.
+    fn frame(&mut self, contraction: &[f64], params: &StepParams) -> Result<(), CoreError> {
         params.validate()?;
         check_len("contraction", contraction.len(), self.n_vertices())?;
         if let Some(r) = contraction.iter().position(|c| !(0.0..=1.0).contains(c)) {
