@@ -53,7 +53,7 @@ export class Controller {
   private readonly colours: Float32Array;
   private readonly scratch: Float32Array;
   private coloursDirty = true;
-  private colours_: ColourMode = "label";
+  private currentColourMode: ColourMode = "label";
   private fibresShown = false;
   /** Draw every display frame (the benchmark's drawing-only rate), not only on a change. */
   drawEveryFrame = false;
@@ -134,7 +134,7 @@ export class Controller {
   }
 
   get colourMode(): ColourMode {
-    return this.colours_;
+    return this.currentColourMode;
   }
 
   get showFibres(): boolean {
@@ -398,7 +398,7 @@ export class Controller {
   }
 
   setColourMode(mode: ColourMode): void {
-    this.colours_ = mode;
+    this.currentColourMode = mode;
     this.coloursDirty = true;
     this.invalidate();
   }
