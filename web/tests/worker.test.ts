@@ -94,12 +94,16 @@ describe("the solver in a worker", () => {
     const job = { steps: 2, budgetMs: Infinity, contraction: false, generation: 0 };
     host.request(job, 4); // two jobs of one frame in flight
     for (let i = 0; i < 4; i++) host.request(job, 4); // owed 2 + 2 + 2 + 2, capped at 4
-    const got = await reports(host, 7);
-    expect(got.map((r) => r.steps)).toEqual([1, 1, 1, 1, 1, 1]);
+    const settle = () => new Promise((r) => setTimeout(r, 100)); // time for any further report
+    expect((await reports(host, 6)).map((r) => r.steps)).toEqual([1, 1, 1, 1, 1, 1]);
+    await settle();
+    expect(host.take()).toEqual([]); // nothing beyond the cap
     host.request(job, 4); // two in flight again
     host.request(job, 4); // owed, then discarded: a restart makes them moot
     host.discard();
-    expect((await reports(host, 3)).map((r) => r.steps)).toEqual([1, 1]);
+    expect((await reports(host, 2)).map((r) => r.steps)).toEqual([1, 1]);
+    await settle();
+    expect(host.take()).toEqual([]);
   });
 
   it("brings the solver's error to the page, with the core's message", async () => {
