@@ -16,6 +16,7 @@ import pytest
 
 from cardiokin.bench import (
     REFERENCE_PRECISION,
+    WASM_CYLINDER,
     WASM_ISA,
     WASM_PRECISIONS,
     BenchRow,
@@ -106,3 +107,16 @@ def test_wasm_rows_are_timed_under_node_against_the_native_reference(tmp_path: P
     assert wasm["vertices"] == lv_cylinder(radial=2, circumferential=16, axial=4).n_vertices
     assert math.isfinite(wasm["ms_per_frame"]) and wasm["ms_per_frame"] > 0
     check_ratios(rows)
+
+
+@pytest.mark.skipif(shutil.which("node") is None or not WASM.is_file(),
+                    reason="needs node and the built wasm core (make web-app)")
+def test_the_7k_cylinder_is_timed_in_wasm_where_the_native_rows_time_it(tmp_path: Path) -> None:
+    rows, _ = bench(tmp_path, "--sizes", str(WASM_CYLINDER), "--threads", "1",
+                    "--wasm", str(WASM), "--wasm-runner", str(RUNNER))
+    wasms = [r for r in rows if r["backend"] == "wasm"]
+    expected = [("cylinder", p) for p in WASM_PRECISIONS]
+    assert [(r["mesh"], r["precision"]) for r in wasms] == expected
+    native = [r for r in rows if r["backend"] == "native" and r["mesh"] == "cylinder"]
+    assert {r["vertices"] for r in wasms} == {r["vertices"] for r in native}
+    assert all(math.isfinite(r["ratio"]) for r in wasms)  # against the native reference

@@ -50,6 +50,9 @@ REFERENCE_PRECISION = PATHS[0][0]  # at the baseline level, _core.BASELINE_ISA
 #: rows are timed in (the viewer's f32 default first).
 WASM_ISA = "simd128"
 WASM_PRECISIONS = ("f32", "f64")
+#: The structured cylinder the wasm rows time besides the hearts (issue 12's 7k mesh), a
+#: size the native rows time too, so its wasm rows get ratios.
+WASM_CYLINDER = 7000
 #: The two vertex orders a row may time (`cardiokin.ordering`).
 ORDERS = {"rcm": True, "given": False}
 

@@ -11,10 +11,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from cardiokin.assembly import build_model
+from cardiokin.assembly import build_model, build_timing
 from cardiokin.bench import (
     SIZES,
     THREADS,
+    WASM_CYLINDER,
     WASM_PRECISIONS,
     BenchRow,
     format_setup,
@@ -41,6 +42,7 @@ from cardiokin.scenario import Scenario, load_scenario, parse_scenario
 from cardiokin.sweep.bench import RUNS as SWEEP_RUNS
 from cardiokin.sweep.bench import format_sweep_table, run_sweep_bench
 from cardiokin.viewer.export import write_model_folder
+from cardiokin.viewer.prepare import write_web_model
 
 HELP = "time the kinematic core at M = 10 on LV cylinders of 1.2k-115k vertices"
 
@@ -115,19 +117,37 @@ def _wasm_tools(args: argparse.Namespace) -> tuple[str, Path, Path] | None:
 def _wasm_rows(wasm: tuple[str, Path, Path], scenarios: list[tuple[str, Scenario]],
                cache: Path | None, args: argparse.Namespace) -> list[BenchRow]:
     """Each scenario's web model (as `cardiokin export-web` writes it, floating like the
-    native rows it is compared with) timed in wasm."""
+    native rows it is compared with), and the WASM_CYLINDER cylinder's where the native
+    rows time that size, timed in wasm."""
     rows = []
     with tempfile.TemporaryDirectory(prefix="cardiokin-bench-") as folder:
-        for mesh, s in scenarios:
-            model_folder = Path(folder) / mesh
-            floating = replace(s, boundary=replace(s.boundary, pericardium=False))
-            write_model_folder(model_folder, floating, cache)
+        folders = []
+        if WASM_CYLINDER in args.sizes:
+            folders.append(("cylinder", _write_cylinder_folder(Path(folder) / "cylinder",
+                                                               WASM_CYLINDER)))
+        folders += [(mesh, _write_floating(Path(folder) / mesh, s, cache)) for mesh, s in scenarios]
+        for mesh, model_folder in folders:
             for precision in WASM_PRECISIONS:
                 row = time_wasm(*wasm, model_folder, mesh, args.stiffness_iterations,
                                 args.frames, precision)
                 _progress(f"wasm {mesh} {precision}: {row.ms_per_frame:.2f} ms/frame")
                 rows.append(row)
     return rows
+
+
+def _write_floating(folder: Path, s: Scenario, cache: Path | None) -> Path:
+    write_model_folder(folder, replace(s, boundary=replace(s.boundary, pericardium=False)), cache)
+    return folder
+
+
+def _write_cylinder_folder(folder: Path, n_vertices: int) -> Path:
+    """The benchmark's structured cylinder of about `n_vertices`, with the built-in
+    lv-cylinder's timing, as a web model (floating, the native rows' numbering)."""
+    s = parse_scenario({"model": {"builtin": "lv-cylinder"}})
+    model = model_of_size(n_vertices)
+    timing, kwargs, activation = build_timing(model, s)
+    write_web_model(folder, model, timing, kwargs, activation, s.solver, None)
+    return folder
 
 
 def run(args: argparse.Namespace) -> int:
