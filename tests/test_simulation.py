@@ -249,6 +249,8 @@ BAD_PARAMETERS = [
     ({"damping": 1.5}, "damping"),
     ({"damping": math.nan}, "damping"),
     ({"weights": "fibrous"}, "weights"),
+    ({"excluded_labels": np.array(0.0)}, "excluded_labels"),  # a 0-d array (a fuzz find)
+    ({"excluded_labels": "1"}, "excluded_labels"),
 ]
 
 

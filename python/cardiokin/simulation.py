@@ -458,7 +458,9 @@ def _label_curves(curves: Any) -> dict[int, ContractionCurve]:
 
 
 def _labels(name: str, labels: Any) -> tuple[int, ...]:
-    if isinstance(labels, (str, bytes, Mapping)) or not isinstance(labels, Iterable):
+    # A 0-d array is Iterable by its type but cannot be iterated.
+    zero_d = isinstance(labels, np.ndarray) and labels.ndim == 0
+    if isinstance(labels, (str, bytes, Mapping)) or not isinstance(labels, Iterable) or zero_d:
         raise InputError(f"{name} must be a sequence of label ids, got {show(labels)}")
     return tuple(_label_id(name, label) for label in labels)
 
