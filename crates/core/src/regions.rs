@@ -120,6 +120,8 @@ impl Regions {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn widened_regions_are_the_rings_of_rings_and_stay_symmetric() {
         // A row of tets along x: vertex i touches i-3..=i+3 (a strip of 1-rings).
@@ -138,8 +140,6 @@ mod tests {
         let e = one.widened(MAX_REGION_RINGS + 1).unwrap_err().to_string();
         assert!(e.contains("region_rings"), "{e}");
     }
-
-    use super::*;
 
     #[test]
     fn two_tets_share_a_face() {

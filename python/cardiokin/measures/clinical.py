@@ -78,17 +78,19 @@ class ClinicalMeasures:
 
     def tricuspid_advance_mm(self, x: FloatArray) -> float:
         """The lateral tricuspid annulus' position along its line to the RV apex (mm)."""
-        if self.lateral is None or self.rv_direction is None:
-            raise InputError(f"model {self.lv.model.name!r} has no tricuspid ring and RV "
-                             "endocardium, so no TAPSE")
-        return float(x[self.lateral].mean(axis=0) @ self.rv_direction)
+        return self._advance(x, self.lateral, self.rv_direction, "TAPSE")
 
     def ring_advance_mm(self, x: FloatArray) -> float:
         """The tricuspid ring centroid's position along its line to the RV apex (mm)."""
-        if self.tricuspid is None or self.ring_direction is None:
+        return self._advance(x, self.tricuspid, self.ring_direction, "tricuspid ring excursion")
+
+    def _advance(self, x: FloatArray, vertices: NDArray[np.int64] | None,
+                 direction: FloatArray | None, what: str) -> float:
+        """The centroid of `vertices` along `direction` (mm)."""
+        if vertices is None or direction is None:
             raise InputError(f"model {self.lv.model.name!r} has no tricuspid ring and RV "
-                             "endocardium, so no tricuspid ring excursion")
-        return float(x[self.tricuspid].mean(axis=0) @ self.ring_direction)
+                             f"endocardium, so no {what}")
+        return float(x[vertices].mean(axis=0) @ direction)
 
     def measures(self) -> dict[str, Callable[[FloatArray], float]]:
         """{name: per-frame measure} for `Simulation.add_measure` (names in `SERIES`)."""

@@ -129,19 +129,20 @@ export class SolverCore {
     const k = this.chambers.length;
     const times = new Float64Array(Math.max(1, job.steps));
     const volumes = new Float64Array(times.length * k);
-    let i = 0;
-    for (; i < job.steps && (i === 0 || performance.now() - start < job.budgetMs); i++) {
+    let ran = 0;
+    for (; ran < job.steps && (ran === 0 || performance.now() - start < job.budgetMs); ran++) {
       this.pull();
       this.heart.step();
-      this.measure(times, volumes, i);
+      this.measure(times, volumes, ran);
     }
     const ms = performance.now() - start;
-    if (i === 0) this.measure(times, volumes, i++);
+    if (ran === 0) this.measure(times, volumes, 0); // no frames: the state as it is
+    const samples = Math.max(1, ran);
     return {
-      id: job.id, generation: job.generation, steps: job.steps > 0 ? i : 0, time: this.heart.time(),
+      id: job.id, generation: job.generation, steps: ran, time: this.heart.time(),
       positions: this.heart.positions().slice(),
       contraction: job.contraction ? this.heart.contraction().slice() : null,
-      times: times.slice(0, i), volumes: volumes.slice(0, i * k), simMs: job.steps > 0 ? ms / i : 0,
+      times: times.slice(0, samples), volumes: volumes.slice(0, samples * k), simMs: ran > 0 ? ms / ran : 0,
     };
   }
 
