@@ -196,6 +196,36 @@ def test_free_beat(mesh: Scene, weights: str, stiffness_iterations: int,
              gravity=(0.0, 0.0, 0.0), volume_preservation=True)
 
 
+@pytest.mark.parametrize("share", [0.0, 0.8, 1.0])
+def test_free_beat_with_the_split_expansion(mesh: Scene, share: float) -> None:
+    """The orthotropic contraction (transmural share β ≠ 1/2) about wall normals that are
+    neither unit nor ⊥ the fibres (both solvers make them so)."""
+    rust, ref = pair(mesh, "anisotropic")
+    normals = np.cross(mesh.fibers, [0.3, 1.0, 0.2]) + 0.4 * mesh.fibers
+    rust.set_transmural_share(share, normals)
+    ref.set_transmural_share(share, normals)
+    assert rust.transmural_share == share
+    run_both(rust, ref, contraction_schedule(mesh.n, FRAMES, 8),
+             np.zeros((FRAMES, mesh.n, 3)), max_contraction=0.5, stiffness_iterations=4,
+             dt=0.01, damping=0.3, gravity=(0.0, 0.0, 0.0), volume_preservation=True)
+
+
+def test_orthotropic_tensor_splits_the_expansion() -> None:
+    rng = np.random.default_rng(9)
+    for _ in range(50):
+        d, n = np.linalg.qr(rng.normal(size=(3, 2)))[0].T  # orthonormal
+        s, share = rng.uniform(0.1, 1.0), rng.uniform(0.0, 1.0)
+        t = o.orthotropic_tensor(d, n, s, share)
+        c = np.cross(n, d)
+        # Products of a few entries ≤ 10: round-off ~1e-14.
+        assert np.linalg.det(t) == pytest.approx(1.0, abs=1e-12)
+        np.testing.assert_allclose([t @ d, t @ c, t @ n],
+                                   [s * d, s ** (share - 1) * c, s ** -share * n], atol=1e-13)
+    d, n = np.array([0.6, 0.0, 0.8]), np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(o.orthotropic_tensor(d, n, 0.7, 0.5),
+                               o.contraction_tensor(d, 0.7), rtol=0, atol=1e-15)
+
+
 def supports(s: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A pericardium on every boundary face off the bottom (its vertices slide) and anchors
     on three bottom vertices."""

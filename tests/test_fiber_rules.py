@@ -12,7 +12,13 @@ import pytest
 
 from cardiokin.errors import InputError
 from cardiokin.fibers import helix_fibers
-from cardiokin.fibers.rules import DEPTH_VALUES, chamber_of_vertices, depth_field, rule_fibers
+from cardiokin.fibers.rules import (
+    DEPTH_VALUES,
+    chamber_of_vertices,
+    depth_field,
+    rule_fibers,
+    wall_normals,
+)
 from cardiokin.geometry import lv_cylinder, thick_sheet
 from cardiokin.mesh import boundary_triangles
 from cardiokin.model import Model
@@ -344,3 +350,31 @@ def test_built_in_four_chamber_heart() -> None:
         normal = np.linalg.svd(q - q.mean(axis=0))[2][2]
         # The ring rule a × (x - c) is perpendicular to a by construction.
         assert np.abs(result.fibers[chamber == region] @ normal).max() < 1e-12
+
+
+def test_wall_normals_are_radial_unit_and_across_the_fibres(
+        cylinder: tuple[Model, Model]) -> None:
+    analytic, bare = cylinder
+    model = Model(bare.points, bare.tets, fibers=analytic.require_fibers(),
+                  surfaces=bare.surfaces, vertex_groups=bare.vertex_groups, axis=bare.axis)
+    normals = wall_normals(model)
+    # Unit and ⊥ the fibre by construction: round-off (1e-12).
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-12)
+    assert np.abs(np.sum(normals * model.require_fibers(), axis=1)).max() < 1e-12
+    # The depth of a cylindrical shell is radial, and by the mesh's mirror symmetry so is its
+    # P1 vertex gradient (measured: 4e-14° off): round-off of the angle (1e-9°).
+    radial = model.points * [1.0, 1.0, 0.0]
+    assert axis_angle_deg(normals, radial).max() < 1e-9
+    # The depth the rule fibres stored is used where the model has it (here the same).
+    with_depth = Model(model.points, model.tets, fibers=model.fibers, surfaces=model.surfaces,
+                       point_data={"depth": depth_field(model)})
+    np.testing.assert_allclose(wall_normals(with_depth), normals, atol=1e-12)
+
+
+def test_wall_normals_need_fibres_and_a_depth(cylinder: tuple[Model, Model]) -> None:
+    _, bare = cylinder
+    with pytest.raises(InputError, match="has no fibers"):
+        wall_normals(bare)
+    lonely = Model(bare.points, bare.tets, fibers=np.tile([0.0, 0.0, 1.0], (bare.n_vertices, 1)))
+    with pytest.raises(InputError, match="epicardium"):
+        wall_normals(lonely)

@@ -84,6 +84,27 @@ def test_more_contraction_ejects_more(tmp_path: Path, cache: Path) -> None:
     assert efs[1] > efs[0]
 
 
+def test_a_split_expansion_thickens_the_heart_wall_more(tmp_path: Path, cache: Path) -> None:
+    """[solver] transmural_share: the scenario's model gains its wall normals (kept out of
+    the cache), and more of the fibre's expansion across the wall thickens it more."""
+    def run(share: float) -> dict[str, float]:
+        s = parse_scenario({**short_heart(tmp_path / str(share), transmural_share=share),
+                            "output": {"dir": str(tmp_path / str(share)), "frames": False,
+                                       "figures": False}})
+        summary = run_heart(s, cache_dir=cache)
+        run_json = json.loads((tmp_path / str(share) / "run.json").read_text())
+        assert run_json["simulation"]["transmural_share"] == share
+        return summary["lv"]  # type: ignore[return-value]
+
+    paper, split = run(0.5), run(0.8)
+    # Measured: 25 % and 57 %; 5 points apart is far beyond any rounding.
+    assert split["wall_thickening"] > paper["wall_thickening"] + 0.05
+    model, info = build_model(parse_scenario(short_heart(tmp_path, transmural_share=0.8)), cache)
+    assert info["cached"] is True and "wall_normal" in model.point_data
+    assert "wall_normal" not in build_model(parse_scenario(short_heart(tmp_path)), cache)[
+        0].point_data
+
+
 def test_run_command_with_a_scenario_file(tmp_path: Path, cache: Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
     scenario = tmp_path / "beat.toml"

@@ -10,7 +10,7 @@ import pytest
 from cardiokin import _core
 from cardiokin.errors import InputError
 from cardiokin.geometry import lv_cylinder
-from cardiokin.params import SolverParams
+from cardiokin.params import PAPER_TRANSMURAL_SHARE, SolverParams
 from cardiokin.scenario import parse_scenario
 from cardiokin.simulation import Simulation
 
@@ -18,11 +18,14 @@ from cardiokin.simulation import Simulation
 def test_the_core_step_defaults_are_the_solver_params_defaults() -> None:
     core = _core.step_defaults()
     defaults = SolverParams()
-    # Weights, threads, precision and region rings are the solver's construction
-    # arguments, not step parameters.
-    assert set(core) == {f.name for f in fields(SolverParams)} - {"weights", "threads",
-                                                                  "precision", "region_rings"}
+    # Weights, threads, precision, region rings and the transmural share are the solver's
+    # construction arguments, not step parameters.
+    assert set(core) == {f.name for f in fields(SolverParams)} - {
+        "weights", "threads", "precision", "region_rings", "transmural_share"}
     assert core == {name: getattr(defaults, name) for name in core}
+    model = lv_cylinder(radial=3, circumferential=8, axial=3)
+    solver = _core.Solver(model.points, model.tets, model.fibers, model.masses)
+    assert solver.transmural_share == defaults.transmural_share == PAPER_TRANSMURAL_SHARE
     assert defaults.max_contraction == 0.5  # the paper's A^mc, in both languages
 
 

@@ -465,7 +465,8 @@ RECORDED = {"max_contraction": "max_contraction", "curve": "curve", "curves": "c
             "cycle": "cycle_s", "dt": "dt_s", "stiffness_iterations": "stiffness_iterations",
             "weights": "weights", "damping": "damping", "gravity": "gravity_mm_s2",
             "volume_preservation": "volume_preservation", "threads": "threads",
-            "precision": "precision", "region_rings": "region_rings", "supports": "supports",
+            "precision": "precision", "region_rings": "region_rings",
+            "transmural_share": "transmural_share", "supports": "supports",
             "reorder_vertices": "reorder_vertices"}
 
 
@@ -518,3 +519,41 @@ def test_default_parameters(cylinder: Model) -> None:
     assert params["activation_delay_s"] is None and params["threads"] == 1
     assert params["curve"] == ContractionCurve.paper_fig5a().to_dict()
     json.dumps(params, allow_nan=False)
+
+
+# -- the orthotropic contraction (transmural share) ---------------------------------------
+def wall_thickness(x: np.ndarray, depth: np.ndarray) -> float:
+    """Mean epicardial minus mean endocardial radius (mm) of a cylinder about z."""
+    r = np.linalg.norm(x[:, :2], axis=1)
+    return float(r[depth == 1.0].mean() - r[depth == 0.0].mean())
+
+
+def test_the_split_expansion_thickens_the_wall_more(cylinder: Model) -> None:
+    radial = cylinder.points * [1.0, 1.0, 0.0]  # the wall's normal; the fibres are ⊥ it
+    model = Model(cylinder.points, cylinder.tets, fibers=cylinder.fibers,
+                  surfaces=cylinder.surfaces, axis=cylinder.axis,
+                  point_data={**cylinder.point_data, "wall_normal": radial})
+    depth = cylinder.point_data["wall_fraction"]
+    rest = wall_thickness(model.points, depth)
+    thickness = {}
+    for share in (0.0, 0.5, 1.0):
+        sim = Simulation(model, curve=constant(1.0), max_contraction=0.3,
+                         transmural_share=share)
+        sim.run(0.3)
+        assert sim.parameters()["transmural_share"] == share
+        thickness[share] = wall_thickness(sim.positions, depth) / rest
+    # s^-β along the wall normal: the more of the expansion goes into the thickness, the
+    # thicker the wall (measured 1.17, 1.35, 1.53 times the rest thickness for β = 0, 0.5,
+    # 1, more than s^-β as the cavity closes too); the ordering is what the split must give.
+    assert thickness[0.0] < thickness[0.5] < thickness[1.0], thickness
+
+
+def test_a_split_without_wall_normals_is_refused(cylinder: Model) -> None:
+    with pytest.raises(InputError, match=r"transmural_share = 0.8 .* wall normals"):
+        Simulation(cylinder, transmural_share=0.8)
+    with pytest.raises(InputError, match="transmural_share"):
+        Simulation(cylinder, transmural_share=1.5)
+    along = Model(cylinder.points, cylinder.tets, fibers=cylinder.fibers,
+                  point_data={"wall_normal": cylinder.fibers})
+    with pytest.raises(InputError, match=r"wall normal of vertex \d+ .* not along its fibre"):
+        Simulation(along, transmural_share=0.8)

@@ -26,8 +26,10 @@ from cardiokin.io.cache import cached_model
 from cardiokin.labels import HEART_LABEL_NAMES
 from cardiokin.landmarks import with_landmarks, with_ventricle_labels
 from cardiokin.model import Model
+from cardiokin.params import PAPER_TRANSMURAL_SHARE
 from cardiokin.regional import RegionalContraction
 from cardiokin.scenario import Scenario, parse_scenario
+from cardiokin.simulation import WALL_NORMAL
 from cardiokin.supports import Supports
 from cardiokin.timing import Timing, default_timing
 
@@ -66,10 +68,20 @@ def build_model(s: Scenario, cache_dir: Path | None = None) -> tuple[Model, dict
         return model
 
     if s.model.builtin is None:
-        return build(), info
+        return _with_wall_normals(build(), s), info
     model, hit = cached_model(recipe, build, cache_dir)
     info["cached"] = hit
-    return model, info
+    return _with_wall_normals(model, s), info
+
+
+def _with_wall_normals(model: Model, s: Scenario) -> Model:
+    """The model with its wall normals where the solver splits the expansion (and it has
+    none of its own); kept out of the cache, which holds what every run needs."""
+    if s.solver.transmural_share == PAPER_TRANSMURAL_SHARE or WALL_NORMAL in model.point_data:
+        return model
+    from cardiokin.fibers.rules import wall_normals
+
+    return _replace(model, model.require_fibers(), {WALL_NORMAL: wall_normals(model)})
 
 
 def _geometry(s: Scenario) -> Model:

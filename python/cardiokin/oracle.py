@@ -154,6 +154,15 @@ def contraction_tensor(d: npt.ArrayLike, s: float) -> Array:
     return s * ddt + s ** -0.5 * (np.eye(3) - ddt)
 
 
+def orthotropic_tensor(d: npt.ArrayLike, n: npt.ArrayLike, s: float, share: float) -> Array:
+    """T = s d dᵀ + s^{−(1−β)} c cᵀ + s^{−β} n nᵀ, c = n × d: the fibre's expansion split
+    between the wall normal n (⊥ d; share β) and the wall's plane; β = 1/2 is eq. 2."""
+    d, n = np.asarray(d, dtype=np.float64), np.asarray(n, dtype=np.float64)
+    c = np.cross(n, d)
+    return (s * np.outer(d, d) + s ** (share - 1.0) * np.outer(c, c)
+            + s ** -share * np.outer(n, n))
+
+
 def nearest_rotation(a: npt.ArrayLike) -> Array:
     """Proper rotation maximising tr(Rᵀ A): R = U diag(1, 1, det(U Vᵀ)) Vᵀ."""
     u, _, vt = np.linalg.svd(np.asarray(a, dtype=np.float64))
@@ -346,6 +355,19 @@ class OracleSolver:
         self.forces = np.zeros((n, 3))
         self.supports: OracleSupports | None = None
         self._homes: dict[int, int] = {}
+        self.share = 0.5
+        self.normals: Array | None = None
+
+    def set_transmural_share(self, share: float, normals: npt.ArrayLike) -> None:
+        """Wall normals made unit and ⊥ the fibres, as the core makes them."""
+        f, n = self.fibers / np.linalg.norm(self.fibers, axis=1)[:, None], np.asarray(normals)
+        across = n - np.sum(n * f, axis=1)[:, None] * f
+        self.share, self.normals = share, across / np.linalg.norm(across, axis=1)[:, None]
+
+    def _tensor(self, r: int, s: float) -> Array:
+        if self.normals is None or self.share == 0.5:
+            return contraction_tensor(self.fibers[r], s)
+        return orthotropic_tensor(self.fibers[r], self.normals[r], s, self.share)
 
     def set_supports(self, surface: npt.ArrayLike, sliding: npt.ArrayLike,
                      stiffness: npt.ArrayLike, anchored: npt.ArrayLike,
@@ -359,7 +381,7 @@ class OracleSolver:
              volume_preservation: bool) -> Array:
         """g^M from the current positions, its change made momentum-free, held by the supports,
         volume-corrected (elsewhere) when asked."""
-        tensors = [contraction_tensor(self.fibers[r], 1.0 - contraction[r] * max_contraction)
+        tensors = [self._tensor(r, 1.0 - contraction[r] * max_contraction)
                    for r in range(len(self.x0))]
         g = self.positions.copy()  # g^0 = x
         for _ in range(stiffness_iterations):

@@ -18,7 +18,8 @@ from cardiokin import limits
 from cardiokin.checks import choice, flag, float_array, real
 from cardiokin.errors import InputError
 
-__all__ = ["DEFAULT_DAMPING", "PRECISIONS", "WEIGHTS", "Precision", "SolverParams", "Weights"]
+__all__ = ["DEFAULT_DAMPING", "PAPER_TRANSMURAL_SHARE", "PRECISIONS", "WEIGHTS", "Precision",
+           "SolverParams", "Weights"]
 
 Weights = Literal["anisotropic", "isotropic"]
 #: The region weight models: the paper's fibre-dependent ones, or all equal.
@@ -27,6 +28,8 @@ Precision = Literal["f32", "f64"]
 #: The float types of the shape-matching iterations: f64 is the reference the oracle checks
 #: (the default for runs and sweeps), f32 the faster one (the viewer's; docs/decisions.md).
 PRECISIONS: tuple[Precision, ...] = ("f32", "f64")
+#: β = 1/2: eq. 2 widens the cross-fibre plane evenly (the core's PAPER_TRANSMURAL_SHARE).
+PAPER_TRANSMURAL_SHARE = 0.5
 #: ζ = 1: each frame lands on the goal (plus h² f/m), see docs/decisions.md.
 DEFAULT_DAMPING = 1.0
 
@@ -79,6 +82,11 @@ class SolverParams:
     #: Rings of neighbours in every region: 1 is the paper's (a vertex and its 1-ring);
     #: 2 or 3 couple more of a wall per region, at about 5× or 12× the pairs (docs/anatomy.md).
     region_rings: int = 1
+    #: β ∈ [0, 1], the share of the fibre's volume-preserving expansion that thickens the
+    #: wall: s^-β along the wall normal, s^-(1-β) across the fibre in the wall. 0.5 is the
+    #: paper's eq. 2 (even); a real wall thickens more than it widens (docs/physics.md).
+    #: Other values need the model's wall normals (`point_data["wall_normal"]`).
+    transmural_share: float = PAPER_TRANSMURAL_SHARE
 
     def __post_init__(self) -> None:
         for name, value in _checked(self).items():
@@ -100,7 +108,8 @@ def _checked(p: SolverParams) -> dict[str, Any]:
             "volume_preservation": flag("volume_preservation", p.volume_preservation),
             "gravity": _gravity(p.gravity), "threads": limits.thread_count(p.threads),
             "precision": choice("precision", p.precision, PRECISIONS),
-            "region_rings": limits.region_rings(p.region_rings)}
+            "region_rings": limits.region_rings(p.region_rings),
+            "transmural_share": real("transmural_share", p.transmural_share, 0.0, 1.0)}
 
 
 def _gravity(gravity: Any) -> tuple[float, float, float]:

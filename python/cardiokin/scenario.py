@@ -45,6 +45,7 @@ Example::
     dt = 0.01
     precision = "f64"             # the reference; "f32" is faster and close (decisions.md)
     region_rings = 1              # rings of neighbours per region: 1 the paper's, 2 or 3 wider
+    transmural_share = 0.5        # of the fibre's expansion, into the wall's thickness (0.5 eq. 2)
     beats = 3                     # whole beats, the last reported; omitted: until steady
 
     [boundary]

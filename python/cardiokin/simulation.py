@@ -22,7 +22,7 @@ from cardiokin.curves import ContractionCurve
 from cardiokin.errors import InputError, SimulationError
 from cardiokin.model import Model
 from cardiokin.ordering import VertexOrder
-from cardiokin.params import Precision, SolverParams, Weights
+from cardiokin.params import PAPER_TRANSMURAL_SHARE, Precision, SolverParams, Weights
 from cardiokin.signals import uninterrupted
 from cardiokin.supports import Supports
 
@@ -84,6 +84,7 @@ class Simulation:
         threads: int = SolverParams.threads,
         precision: Precision = SolverParams.precision,
         region_rings: int = SolverParams.region_rings,
+        transmural_share: float = SolverParams.transmural_share,
         supports: Supports | None = None,
         reorder_vertices: bool = True,
     ) -> None:
@@ -95,7 +96,8 @@ class Simulation:
         self.params = SolverParams(
             max_contraction=max_contraction, stiffness_iterations=stiffness_iterations, dt=dt,
             damping=damping, weights=weights, volume_preservation=volume_preservation,
-            gravity=gravity, threads=threads, precision=precision, region_rings=region_rings)
+            gravity=gravity, threads=threads, precision=precision, region_rings=region_rings,
+            transmural_share=transmural_share)
         check_cycle(cycle, self.params.dt)
         limits.check_frame_work(model.n_vertices, self.params.stiffness_iterations)
         self.model = model
@@ -117,6 +119,7 @@ class Simulation:
             self._solver = core_solver(model, o, self.params.weights, self.params.threads,
                                        self.params.precision,
                                        region_rings=self.params.region_rings)
+            split_expansion(self._solver, model, o, self.params.transmural_share)
         except ValueError as exc:
             raise InputError(f"the core refused the model: {o.user_message(str(exc))}") from exc
         self.supports = supports
@@ -358,6 +361,7 @@ class Simulation:
             "threads": int(self._solver.threads),
             "precision": p.precision,
             "region_rings": p.region_rings,
+            "transmural_share": p.transmural_share,
             "isa": self.isa,
             "supports": None if self.supports is None else self.supports.describe(),
             "reorder_vertices": self.reorder_vertices,
@@ -382,6 +386,26 @@ def core_solver(model: Model, order: VertexOrder, weights: Weights = SolverParam
                         order.to_internal(model.require_fibers()),
                         order.to_internal(model.masses), weights, threads, precision, isa,
                         region_rings)
+
+
+#: The model's per-vertex wall normals (transmural, unit), as
+#: `cardiokin.fibers.rules.wall_normals` gives them; the orthotropic contraction reads them.
+WALL_NORMAL = "wall_normal"
+
+
+def split_expansion(solver: _core.Solver, model: Model, order: VertexOrder,
+                    share: float) -> None:
+    """Gives the core solver the transmural share β and, where β ≠ 1/2, the model's wall
+    normals (InputError where it has none; ValueError where the core refuses them)."""
+    if share == PAPER_TRANSMURAL_SHARE:
+        return
+    normals = model.point_data.get(WALL_NORMAL)
+    if normals is None:
+        raise InputError(f"transmural_share = {share} (not the paper's 0.5) needs the model's "
+                         f"wall normals, point_data[{WALL_NORMAL!r}]: "
+                         "cardiokin.fibers.rules.wall_normals(model) computes them from its "
+                         "endocardial and epicardial surfaces (scenarios add them)")
+    solver.set_transmural_share(share, order.to_internal(np.asarray(normals, dtype=float)))
 
 
 def hold(solver: _core.Solver, supports: Supports, order: VertexOrder) -> None:

@@ -23,6 +23,30 @@ pub fn contraction_tensor(d: [f64; 3], s: f64) -> Mat3 {
     t
 }
 
+/// The paper's split of the fibre's volume-preserving expansion: half to each cross-fibre axis.
+pub const PAPER_TRANSMURAL_SHARE: f64 = 0.5;
+
+/// (k, t, q) of the orthotropic T = k d dᵀ + t I + q n nᵀ with n ⊥ d the wall normal:
+/// T = s d dᵀ + s^{−(1−β)} c cᵀ + s^{−β} n nᵀ (c = n × d, in the wall), so det T = 1 for
+/// every β ∈ [0, 1], the transmural share of the expansion. β = 1/2 is eq. 2 (q = 0, the
+/// same operations as `contraction_tensor`); β = 1 keeps the in-wall cross-fibre length and
+/// thickens the wall by 1/s, as the sheets' shear does in a real wall (docs/physics.md).
+#[inline]
+pub fn orthotropic_scalings(s: f64, share: f64) -> [f64; 3] {
+    if share == PAPER_TRANSMURAL_SHARE {
+        let transverse = 1.0 / s.sqrt();
+        return [s - transverse, transverse, 0.0];
+    }
+    let in_wall = s.powf(share - 1.0);
+    [s - in_wall, in_wall, s.powf(-share) - in_wall]
+}
+
+/// T = k d dᵀ + t I + q n nᵀ from `orthotropic_scalings`; `n` a unit vector ⊥ `d`.
+pub fn orthotropic_tensor(d: [f64; 3], n: [f64; 3], s: f64, share: f64) -> Mat3 {
+    let [k, t, q] = orthotropic_scalings(s, share);
+    std::array::from_fn(|i| std::array::from_fn(|j| k * d[i] * d[j] + if i == j { t } else { 0.0 } + q * n[i] * n[j]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -38,6 +62,32 @@ mod tests {
             assert!((norm(td) - s).abs() < 1e-12);
             let e = [0.8, 0.0, -0.6]; // orthogonal to d
             assert!((norm(mat_vec(&t, e)) - 1.0 / s.sqrt()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn orthotropic_keeps_volume_and_splits_the_expansion() {
+        let (d, n) = ([0.6, 0.0, 0.8], [0.0, 1.0, 0.0]);
+        let c = [0.8, 0.0, -0.6]; // n × d up to sign: the in-wall cross-fibre axis
+        for share in [0.0, 0.25, 0.5, 0.8, 1.0] {
+            for s in [0.05, 0.5, 1.0, 1.7] {
+                let t = orthotropic_tensor(d, n, s, share);
+                assert!((det(&t) - 1.0).abs() < 1e-12, "det {} at s={s}, β={share}", det(&t));
+                assert!((norm(mat_vec(&t, d)) - s).abs() < 1e-12);
+                assert!((norm(mat_vec(&t, n)) - s.powf(-share)).abs() < 1e-12);
+                assert!((norm(mat_vec(&t, c)) - s.powf(share - 1.0)).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn half_share_is_the_papers_tensor_bit_for_bit() {
+        let (d, n) = ([0.6, 0.0, 0.8], [0.0, 1.0, 0.0]);
+        for s in [0.05, 0.3, 0.8, 1.0] {
+            assert_eq!(
+                orthotropic_tensor(d, n, s, PAPER_TRANSMURAL_SHARE),
+                contraction_tensor(d, s)
+            );
         }
     }
 

@@ -246,6 +246,19 @@ impl Solver {
         self.inner.set_forces(&f).map_err(to_py)
     }
 
+    /// Splits the fibre's cross-fibre expansion: s^-β along the wall normals (one row per
+    /// vertex), s^-(1-β) in the wall; β = 0.5 is the paper's tensor.
+    fn set_transmural_share(&mut self, share: f64, normals: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let n = rows3("wall normals", &normals)?;
+        self.inner.set_transmural_share(share, &n).map_err(to_py)
+    }
+
+    /// The transmural share β (0.5: the paper's tensor).
+    #[getter]
+    fn transmural_share(&self) -> f64 {
+        self.inner.transmural_share()
+    }
+
     /// Boolean mask (n, 3): True where that axis of that vertex is held.
     fn set_fixed(&mut self, mask: PyReadonlyArray2<bool>) -> PyResult<()> {
         let m = mask.as_array();

@@ -89,7 +89,7 @@ from cardiokin.labels import VENTRICULAR_NAMES
 from cardiokin.model import Model
 
 __all__ = ["DEPTH_VALUES", "RuleFibers", "apicobasal_field", "chamber_of_vertices",
-           "depth_field", "rule_fibers"]
+           "depth_field", "rule_fibers", "wall_normals"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -136,6 +136,23 @@ def apicobasal_field(model: Model, apex: npt.ArrayLike | None = None,
     if ends is None:
         return None
     return _apicobasal(stiffness_matrix(model.points, model.tets), ends, method)
+
+
+def wall_normals(model: Model) -> FloatArray:
+    """Unit transmural directions (n, 3) ⊥ the fibres, for the orthotropic contraction
+    (`SolverParams.transmural_share`): ∇φ of the depth (`point_data["depth"]`, else
+    `depth_field`), made perpendicular to the fibre. Where ∇φ vanishes or lies along the
+    fibre the vertex takes the mean axis of its neighbours' normals, ring by ring, as the
+    fibres' frame is filled. Needs the fibres, and the depth or its surfaces (InputError)."""
+    fibers = model.require_fibers()
+    depth = model.point_data.get("depth")
+    phi = depth_field(model, conflicts="mean") if depth is None else np.asarray(depth, float)
+    grad = vertex_gradients(model.points, model.tets, phi)
+    size = np.linalg.norm(grad, axis=1)
+    unit, ok = _normalize(grad - np.sum(grad * fibers, axis=1)[:, None] * fibers, size)
+    normals = _fill_from_neighbours(model, unit, ok & (size > 0.0))
+    normals -= np.sum(normals * fibers, axis=1)[:, None] * fibers  # the filled ones too
+    return np.asarray(normals / np.linalg.norm(normals, axis=1)[:, None], dtype=np.float64)
 
 
 def chamber_of_vertices(model: Model) -> npt.NDArray[np.str_]:

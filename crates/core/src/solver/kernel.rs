@@ -5,7 +5,7 @@
 
 use super::groups::RegionGroups;
 use super::{blend_weights, rest_centres, Setup};
-use crate::contraction::fiber_scaling;
+use crate::contraction::{fiber_scaling, orthotropic_scalings};
 use crate::lanes::{Lanes, Real};
 #[cfg(test)]
 use crate::linalg::Mat3;
@@ -84,8 +84,9 @@ pub(super) struct Kernel<F> {
     pub(super) fits: Vec<RegionFit<F>>,
     /// 1 / Σ_i w_i^r per region.
     inv_weight_sum: Vec<F>,
-    /// (k, t) of T_r = k d dᵀ + t I per region for the current frame.
-    pub(super) scalings: Vec<[F; 2]>,
+    /// (k, t, q) of T_r = k d dᵀ + t I + q n nᵀ per region for the current frame (q = 0
+    /// without wall normals).
+    pub(super) scalings: Vec<[F; 3]>,
     /// The shape y the next matching reads, and the blended goals it produces; after the
     /// iterations `goal` is free, the scratch of the steps that follow them.
     pub(super) shape: Vec<Vec3F<F>>,
@@ -109,7 +110,7 @@ impl<F: Float> Kernel<F> {
             groups: RegionGroups::new(&setup.regions, weights),
             fits: vec![RegionFit::default(); n],
             inv_weight_sum: inv_weight_sum.into_iter().map(F::of).collect(),
-            scalings: vec![[F::of(0.0), F::of(1.0)]; n],
+            scalings: vec![[F::of(0.0), F::of(1.0), F::of(0.0)]; n],
             shape: vec![[F::default(); 3]; n],
             goal: vec![[F::default(); 3]; n],
         }
@@ -119,7 +120,7 @@ impl<F: Float> Kernel<F> {
         use std::mem::size_of;
         let n = self.rest.len();
         // rest, rest centres, shape, goal; fits; inverse weight sums and scalings.
-        n * (4 * size_of::<Vec3F<F>>() + size_of::<RegionFit<F>>() + size_of::<[F; 3]>())
+        n * (4 * size_of::<Vec3F<F>>() + size_of::<RegionFit<F>>() + size_of::<[F; 4]>())
             + self.blend.len() * size_of::<F>()
             + self.groups.memory_bytes()
     }
@@ -157,14 +158,13 @@ impl<F: Float> Kernel<F> {
         self.match_regions(setup, &Pool::new(1).expect("one thread"), isa);
     }
 
-    /// T_r = k d dᵀ + t I (eq. 2) as (k, t) per region; the nine entries are rebuilt inside
-    /// the region loop, which is cheaper than keeping them in memory.
-    pub(super) fn set_scalings(&mut self, contraction: &[f64], max_contraction: f64) {
-        for (kt, &c) in self.scalings.iter_mut().zip(contraction) {
+    /// T_r = k d dᵀ + t I + q n nᵀ (eq. 2, or its orthotropic split with the transmural
+    /// share β) as (k, t, q) per region; the nine entries are rebuilt inside the region loop,
+    /// which is cheaper than keeping them in memory.
+    pub(super) fn set_scalings(&mut self, contraction: &[f64], max_contraction: f64, share: f64) {
+        for (ktq, &c) in self.scalings.iter_mut().zip(contraction) {
             let s = fiber_scaling(c, max_contraction);
-            // As contraction_tensor computes them.
-            let transverse = 1.0 / s.sqrt();
-            *kt = [F::of(s - transverse), F::of(transverse)];
+            *ktq = orthotropic_scalings(s, share).map(F::of);
         }
     }
 
@@ -172,6 +172,7 @@ impl<F: Float> Kernel<F> {
     fn match_regions(&mut self, setup: &Setup, pool: &Pool, isa: Isa) {
         let this = KernelView {
             fibers: &setup.fibers,
+            normals: setup.wall.as_ref().map(|w| w.normals.as_slice()),
             rest: &self.rest,
             rest_centre: &self.rest_centre,
             inv_weight_sum: &self.inv_weight_sum,
@@ -197,10 +198,12 @@ impl<F: Float> Kernel<F> {
 /// The parts of a kernel one matching pass reads.
 struct KernelView<'a, F> {
     fibers: &'a [Vec3],
+    /// Wall normals ⊥ fibres, where the expansion is split (docs/physics.md).
+    normals: Option<&'a [Vec3]>,
     rest: &'a [Vec3F<F>],
     rest_centre: &'a [Vec3F<F>],
     inv_weight_sum: &'a [F],
-    scalings: &'a [[F; 2]],
+    scalings: &'a [[F; 3]],
     groups: &'a RegionGroups<F>,
     shape: &'a [Vec3F<F>],
 }
@@ -245,19 +248,22 @@ fn match_chunk_body<F: Float, const W: usize>(k: KernelView<'_, F>, first: usize
     for (j, group) in out.chunks_mut(W).enumerate() {
         let g = first / W + j;
         let (mut anchor, mut c0) = ([[F::default(); 3]; W], [[F::default(); 3]; W]);
-        let (mut fibers, mut scalings) = ([[0.0; 3]; W], [[F::default(); 2]; W]);
+        let (mut fibers, mut normals, mut scalings) = ([[0.0; 3]; W], [[0.0; 3]; W], [[F::default(); 3]; W]);
         let (mut guesses, mut inv_weight_sum) = ([F::splat(f64::NAN); W], splat(0.0));
         for l in 0..W {
             let r = k.groups.region::<W>(g, l);
             (anchor[l], c0[l]) = (k.shape[r], k.rest_centre[r]);
             (fibers[l], scalings[l]) = (k.fibers[r], k.scalings[r]);
+            if let Some(n) = k.normals {
+                normals[l] = n[r];
+            }
             inv_weight_sum.0[l] = k.inv_weight_sum[r];
             if let Some(fit) = group.get(l) {
                 guesses[l] = fit.eigenvalue;
             }
         }
         let sums = k.groups.moments(g, k.shape, k.rest, &anchor, &c0);
-        let t = tensor_lanes::<F, W>(fibers, scalings);
+        let t = tensor_lanes::<F, W>(fibers, k.normals.map(|_| normals), scalings);
         let moment = lanes_mat_mul(&sums.m, &t);
         let (rotations, eigenvalues) = nearest_rotations_lanes(&moment, guesses);
         // g_i^r = L x0_i + o with L = R T, o = c − L c0 (eq. 6), in `region_fit`'s order.
@@ -300,25 +306,35 @@ fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Vec3
     }
 }
 
-/// `contraction_tensor` of W regions in lanes from their (k, t), with the same operations in
-/// the same order (in `F`, from d rounded to `F`).
+/// `contraction_tensor` (or, with wall normals, `orthotropic_tensor`) of W regions in lanes
+/// from their (k, t, q), with the same operations in the same order (in `F`, from d and n
+/// rounded to `F`).
 #[inline(always)]
 pub(super) fn tensor_lanes<F: Float, const W: usize>(
     fibers: [Vec3; W],
-    scalings: [[F; 2]; W],
+    normals: Option<[Vec3; W]>,
+    scalings: [[F; 3]; W],
 ) -> [[Lanes<F, W>; 3]; 3] {
     let zero = Lanes::<F, W>::splat(0.0);
-    let (mut k, mut transverse, mut d) = (zero, zero, [zero; 3]);
+    let (mut k, mut transverse, mut q, mut d, mut n) = (zero, zero, zero, [zero; 3], [zero; 3]);
     for l in 0..W {
-        (k.0[l], transverse.0[l]) = (scalings[l][0], scalings[l][1]);
+        (k.0[l], transverse.0[l], q.0[l]) = (scalings[l][0], scalings[l][1], scalings[l][2]);
         for i in 0..3 {
             d[i].0[l] = F::of(fibers[l][i]);
+            n[i].0[l] = F::of(normals.map_or(0.0, |n| n[l][i]));
         }
     }
     let mut t = [[zero; 3]; 3];
     for i in 0..3 {
         for j in 0..3 {
             t[i][j] = k * d[i] * d[j] + if i == j { transverse } else { zero };
+        }
+    }
+    if normals.is_some() {
+        for i in 0..3 {
+            for j in 0..3 {
+                t[i][j] = t[i][j] + q * n[i] * n[j];
+            }
         }
     }
     t

@@ -3,6 +3,7 @@
 
 #[cfg(test)]
 use crate::contraction::contraction_tensor;
+use crate::contraction::PAPER_TRANSMURAL_SHARE;
 use crate::error::{input, CoreError};
 #[cfg(test)]
 use crate::lanes::LANES;
@@ -97,6 +98,15 @@ struct Setup {
     model: WeightModel,
     boundary: Boundary,
     rest_volume: f64,
+    /// Where the fibre's expansion is split between the wall's thickness and its plane.
+    wall: Option<Wall>,
+}
+
+/// The orthotropic contraction's data (`orthotropic_scalings`): a unit wall normal ⊥ the
+/// fibre per region and the transmural share β.
+struct Wall {
+    normals: Vec<Vec3>,
+    share: f64,
 }
 
 /// The iterations' data in the solver's precision.
@@ -177,6 +187,7 @@ impl Solver {
             model,
             boundary,
             rest_volume,
+            wall: None,
         };
         Ok(Solver {
             kernel: Kernels::new(Precision::F64, &setup, &weights),
@@ -259,6 +270,41 @@ impl Solver {
         Ok(())
     }
 
+    /// The transmural share β of the fibre's volume-preserving expansion (eq. 2 splits it
+    /// evenly: β = 1/2, the paper's; see `orthotropic_scalings`).
+    pub fn transmural_share(&self) -> f64 {
+        self.setup.wall.as_ref().map_or(PAPER_TRANSMURAL_SHARE, |w| w.share)
+    }
+
+    /// Splits each region's cross-fibre expansion: s^{−β} along its wall normal (the thickness),
+    /// s^{−(1−β)} across the fibre in the wall. `normals` (one per vertex) are made
+    /// perpendicular to the fibres and unit; refused where one is not finite, is zero, or lies
+    /// along its fibre (within 1e-6 of parallel: no wall direction is left), or where β is
+    /// outside [0, 1]. β = 1/2 returns to the paper's tensor and drops the normals.
+    pub fn set_transmural_share(&mut self, share: f64, normals: &[Vec3]) -> Result<(), CoreError> {
+        if !(0.0..=1.0).contains(&share) {
+            return input(format!("transmural share must be in [0, 1], got {share}"));
+        }
+        if share == PAPER_TRANSMURAL_SHARE {
+            self.setup.wall = None;
+            return Ok(());
+        }
+        check_len("wall normals", normals.len(), self.n_vertices())?;
+        let mut unit = Vec::with_capacity(normals.len());
+        for (i, (&n, &d)) in normals.iter().zip(&self.setup.fibers).enumerate() {
+            let across = sub(n, scale(d, n[0] * d[0] + n[1] * d[1] + n[2] * d[2]));
+            let (length, size) = (norm(across), norm(n));
+            if !(is_finite3(n) && size > 0.0 && length > 1e-6 * size) {
+                return input(format!(
+                    "wall normal of vertex {i} must be finite, non-zero and not along its fibre, got {n:?}"
+                ));
+            }
+            unit.push(scale(across, 1.0 / length));
+        }
+        self.setup.wall = Some(Wall { normals: unit, share });
+        Ok(())
+    }
+
     /// The instruction-set level the iterations run on.
     pub fn isa(&self) -> Isa {
         self.isa
@@ -292,7 +338,8 @@ impl Solver {
         let offsets = (s.regions.offsets.len() + n + 1) * size_of::<usize>(); // regions, boundary
         let boundary = s.boundary.faces.len() * (size_of::<[u32; 3]>() + 3 * size_of::<(u32, u8)>());
         let supports = self.supports.as_ref().map_or(0, Supports::memory_bytes);
-        n * per_vertex + pairs + offsets + boundary + kernel + self.tets.len() * size_of::<[u32; 4]>() + supports
+        let wall = s.wall.as_ref().map_or(0, |w| w.normals.len() * size_of::<Vec3>());
+        n * per_vertex + pairs + offsets + boundary + kernel + self.tets.len() * size_of::<[u32; 4]>() + supports + wall
     }
 
     pub fn set_state(&mut self, positions: &[Vec3], velocities: &[Vec3]) -> Result<(), CoreError> {
@@ -391,9 +438,10 @@ impl Solver {
 
     /// The contraction tensors of this frame, kept in the kernel's precision.
     fn update_scalings(&mut self, contraction: &[f64], max_contraction: f64) {
+        let share = self.transmural_share();
         match &mut self.kernel {
-            Kernels::F32(k) => k.set_scalings(contraction, max_contraction),
-            Kernels::F64(k) => k.set_scalings(contraction, max_contraction),
+            Kernels::F32(k) => k.set_scalings(contraction, max_contraction, share),
+            Kernels::F64(k) => k.set_scalings(contraction, max_contraction, share),
         }
     }
 

@@ -1,5 +1,5 @@
 use super::*;
-use crate::contraction::fiber_scaling;
+use crate::contraction::{fiber_scaling, orthotropic_tensor};
 use crate::linalg::{det, transpose};
 use crate::rotation::quaternion_to_matrix;
 
@@ -514,4 +514,117 @@ fn a_state_set_from_outside_gives_the_same_frames_whatever_came_before() {
         s.set_state(&rest, &still).unwrap();
         assert_eq!(frames(&mut s, 4), first, "{precision:?}");
     }
+}
+
+/// `solver` with its expansion split at `share`, about a smooth field of wall normals.
+fn split_solver(threads: usize, share: f64) -> Solver {
+    let mut s = solver(WeightModel::Anisotropic, threads);
+    let normals: Vec<Vec3> = (0..s.n_vertices())
+        .map(|i| [0.2, -0.4, 1.0 + (i as f64 * 0.11).cos()])
+        .collect();
+    s.set_transmural_share(share, &normals).unwrap();
+    s
+}
+
+#[test]
+fn the_split_contraction_keeps_its_homogeneous_shape() {
+    // Every region's target is the same T, so y = T x0 fits each region exactly with R = I
+    // (the polar factor of T S T, S the weighted rest spread, is I), and det T = 1 leaves the
+    // volume correction nothing to do: the shape is a fixed point, to round-off, for any β.
+    // A wrong split (the normal's and the in-wall scalings exchanged, a sign) moves it.
+    let (p, tets) = block(4, 3, 3);
+    let n = p.len();
+    let (d, wall) = ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+    let centre = scale(p.iter().fold([0.0; 3], |a, &x| add(a, x)), 1.0 / n as f64);
+    for share in [0.0, 0.3, 0.5, 0.8, 1.0] {
+        let mut s = Solver::new(&p, &tets, &vec![d; n], &vec![1e-3; n], WeightModel::Anisotropic, 1).unwrap();
+        s.set_transmural_share(share, &vec![wall; n]).unwrap();
+        assert_eq!(s.transmural_share(), share);
+        let t = orthotropic_tensor(d, wall, fiber_scaling(1.0, 0.4), share);
+        let x: Vec<Vec3> = p.iter().map(|&x| add(mat_vec(&t, sub(x, centre)), centre)).collect();
+        s.set_state(&x, &vec![[0.0; 3]; n]).unwrap();
+        let params = StepParams {
+            max_contraction: 0.4,
+            ..Default::default()
+        };
+        s.step(&vec![1.0; n], &params).unwrap();
+        assert!(
+            max_diff(s.positions(), &x) < 1e-9,
+            "β = {share}: {} mm",
+            max_diff(s.positions(), &x)
+        );
+    }
+}
+
+#[test]
+fn the_split_contraction_is_deterministic_and_f32_follows_f64() {
+    let frames = |precision, isa, threads| {
+        let mut s = split_solver(threads, 0.8);
+        s.set_precision(precision);
+        s.set_isa(isa).unwrap();
+        let c: Vec<f64> = (0..s.n_vertices()).map(|i| (i % 7) as f64 / 7.0).collect();
+        for _ in 0..5 {
+            s.step(&c, &StepParams::default()).unwrap();
+        }
+        s.positions().to_vec()
+    };
+    for precision in [Precision::F32, Precision::F64] {
+        let reference = frames(precision, Isa::Baseline, 1);
+        for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+            for threads in [1, 2, 3] {
+                assert_eq!(
+                    frames(precision, isa, threads),
+                    reference,
+                    "{precision:?} {isa:?} {threads}"
+                );
+            }
+        }
+    }
+    // As f32_follows_f64_over_a_beat: the 0.01 mm.
+    let gap = max_diff(
+        &frames(Precision::F32, Isa::best(), 1),
+        &frames(Precision::F64, Isa::best(), 1),
+    );
+    assert!(gap < 0.01, "{gap} mm");
+}
+
+#[test]
+fn the_split_differs_from_the_papers_tensor_and_half_is_the_paper() {
+    let run = |s: &mut Solver| {
+        let c = vec![0.8; s.n_vertices()];
+        for _ in 0..3 {
+            s.step(&c, &StepParams::default()).unwrap();
+        }
+        s.positions().to_vec()
+    };
+    let paper = run(&mut solver(WeightModel::Anisotropic, 1));
+    assert_eq!(
+        run(&mut split_solver(1, 0.5)),
+        paper,
+        "β = 1/2 must be eq. 2 bit for bit"
+    );
+    assert!(max_diff(&run(&mut split_solver(1, 0.9)), &paper) > 1e-3);
+}
+
+#[test]
+fn bad_wall_normals_are_refused_naming_the_vertex() {
+    let mut s = solver(WeightModel::Anisotropic, 1);
+    let n = s.n_vertices();
+    let good: Vec<Vec3> = vec![[0.0, 0.0, 1.0]; n];
+    let refused = |s: &mut Solver, share, normals: &[Vec3]| match s.set_transmural_share(share, normals) {
+        Err(CoreError::Input(m)) => m,
+        other => panic!("accepted: {other:?}"),
+    };
+    assert!(refused(&mut s, 1.2, &good).contains("transmural share must be in [0, 1]"));
+    assert!(refused(&mut s, f64::NAN, &good).contains("transmural share"));
+    assert!(refused(&mut s, 0.8, &good[1..]).contains("wall normals"));
+    for bad in [[0.0; 3], [f64::NAN, 0.0, 1.0], s.setup.fibers[5]] {
+        let mut normals = good.clone();
+        normals[5] = bad;
+        assert!(
+            refused(&mut s, 0.8, &normals).contains("wall normal of vertex 5"),
+            "{bad:?}"
+        );
+    }
+    assert_eq!(s.transmural_share(), PAPER_TRANSMURAL_SHARE, "refused: nothing changed");
 }
