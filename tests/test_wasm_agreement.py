@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 
 from cardiokin.assembly import build_model, build_supports, build_timing
+from cardiokin.fibers.rules import wall_normals
 from cardiokin.measures.chambers import chamber_volume_ml
 from cardiokin.model import Model
 from cardiokin.ordering import VertexOrder
-from cardiokin.params import SolverParams
+from cardiokin.params import PAPER_TRANSMURAL_SHARE, SolverParams
 from cardiokin.scenario import parse_scenario
-from cardiokin.simulation import Simulation
+from cardiokin.simulation import WALL_NORMAL, Simulation
 from cardiokin.viewer.prepare import write_web_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,10 +69,15 @@ def run_wasm(folder: Path, frames: int, precision: str) -> tuple[dict[str, Any],
     (SolverParams(damping=0.5), True),
     (SolverParams(precision="f32"), False),
     (SolverParams(region_rings=2), True),
-], ids=["defaults", "isotropic-damped-no-volume", "pericardium", "f32", "two-ring-held"])
+    (SolverParams(transmural_share=0.8), True),
+    (SolverParams(transmural_share=0.8, precision="f32"), False),
+], ids=["defaults", "isotropic-damped-no-volume", "pericardium", "f32", "two-ring-held",
+        "split-held", "split-f32"])
 def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverParams,
                                      held: bool, tmp_path: Path) -> None:
     model, (timing, kwargs, activation) = heart
+    if params.transmural_share != PAPER_TRANSMURAL_SHARE:
+        model = with_wall_normals(model)
     assert np.ptp(kwargs["activation_delay"]) > 0.01  # the delays are exercised
     supports = build_supports(model, parse_scenario({"model": {"builtin": "four-chamber"}}))
     supports = supports if held else None
@@ -84,6 +90,7 @@ def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverPar
                      stiffness_iterations=params.stiffness_iterations, weights=params.weights,
                      damping=params.damping, volume_preservation=params.volume_preservation,
                      precision=params.precision, region_rings=params.region_rings, threads=1,
+                     transmural_share=params.transmural_share,
                      supports=supports, **kwargs)
     moved = 0.0
     for f in range(FRAMES):
@@ -97,6 +104,15 @@ def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverPar
         native = 1000.0 * chamber_volume_ml(sim.positions, model, chamber)
         # Equal positions; the volume sums run in another order: a few ulps of ~1e5 mm³.
         assert series[-1] == pytest.approx(native, rel=1e-12), chamber
+
+
+def with_wall_normals(model: Model) -> Model:
+    normals = wall_normals(model)
+    return Model(model.points, model.tets, fibers=model.fibers, labels=model.labels,
+                 label_names=model.label_names, masses=model.masses, surfaces=model.surfaces,
+                 vertex_groups=model.vertex_groups,
+                 point_data={**model.point_data, WALL_NORMAL: normals}, axis=model.axis,
+                 name=model.name, cell_labels=model.cell_labels)
 
 
 ABI_CHECK = """

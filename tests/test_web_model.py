@@ -14,6 +14,7 @@ from cardiokin import _core
 from cardiokin.assembly import build_model, build_supports, build_timing
 from cardiokin.curves import ContractionCurve
 from cardiokin.errors import InputError
+from cardiokin.fibers.rules import wall_normals
 from cardiokin.io.web_model import WebModel, read_web_model
 from cardiokin.measures.chambers import chamber_volume_ml
 from cardiokin.measures.lv import LVMeasures
@@ -127,7 +128,8 @@ def test_timing_and_solver_metadata_rebuild_the_simulation_timing(
             curve.to_dict()
     assert meta["solver"] == {"max_contraction": 0.5, "stiffness_iterations": 10, "dt_s": 0.01,
                               "damping": 1.0, "weights": "anisotropic",
-                              "volume_preservation": True, "region_rings": 1}
+                              "volume_preservation": True, "region_rings": 1,
+                              "transmural_share": 0.5}
 
 
 def test_chamber_openings_close_each_cavity_as_the_native_measure(
@@ -264,3 +266,23 @@ def test_the_region_rings_reach_the_page(heart: tuple[Model, Path], tmp_path: Pa
     timing, kwargs, activation = build_timing(model, s)
     write_web_model(tmp_path, model, timing, kwargs, activation, SolverParams(region_rings=2))
     assert read_web_model(tmp_path).meta["solver"]["region_rings"] == 2
+
+
+def test_the_split_expansion_reaches_the_page_with_its_wall_normals(
+        heart: tuple[Model, Path], tmp_path: Path) -> None:
+    # Its wasm agreement: tests/test_wasm_agreement.py ("split-held", "split-f32").
+    model, folder = heart
+    assert "wall_normal" not in read_web_model(folder).arrays  # the paper's split needs none
+    s = parse_scenario({"model": {"builtin": "four-chamber", "resolution": "A"}})
+    timing, kwargs, activation = build_timing(model, s)
+    split = SolverParams(transmural_share=0.8)
+    with pytest.raises(InputError, match=r"transmural_share = 0.8 needs the model's wall normals"):
+        write_web_model(tmp_path, model, timing, kwargs, activation, split)
+    normals = wall_normals(model)
+    with_normals = Model(model.points, model.tets, fibers=model.fibers, labels=model.labels,
+                         label_names=model.label_names, surfaces=model.surfaces,
+                         point_data={"wall_normal": normals})
+    write_web_model(tmp_path, with_normals, timing, kwargs, activation, split)
+    web = read_web_model(tmp_path)
+    assert web.meta["solver"]["transmural_share"] == 0.8
+    np.testing.assert_array_equal(in_model_order(web, model)["wall_normal"], normals)

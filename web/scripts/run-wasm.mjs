@@ -92,6 +92,12 @@ function newHeart(mod, model, iterations, precision) {
   if (h === 0) throw new Error(`ck_heart_new: ${mod.error()}`);
   const rings = meta.solver.region_rings ?? 1;
   if (rings !== 1) mod.check(mod.x.ck_heart_set_region_rings(h, rings), "region rings");
+  const share = meta.solver.transmural_share ?? 0.5;
+  if (share !== 0.5) {
+    const normals = mod.put(a.wall_normal);
+    mod.check(mod.x.ck_heart_set_transmural_share(h, share, normals.ptr), "transmural share");
+    mod.free(normals);
+  }
   if (precision !== undefined) {
     if (!(precision in PRECISIONS)) throw new Error(`--precision must be f32 or f64, got ${precision}`);
     mod.check(mod.x.ck_heart_set_precision(h, PRECISIONS[precision]), "precision");

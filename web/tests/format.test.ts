@@ -63,6 +63,20 @@ describe("parseModel", () => {
       .toThrowError(/region_rings/);
   });
 
+  it("reads the transmural share, 0.5 and no wall normals where the model does not say", () => {
+    const plain = modelFiles(m);
+    const solver = plain.meta.solver as Record<string, unknown>;
+    const paper = parseModel(plain.meta, plain.bin);
+    expect([paper.solver.transmuralShare, paper.wallNormals]).toEqual([0.5, null]);
+    const normals = new Float64Array(3 * 27).map((_, i) => (i % 3 === 2 ? 1 : 0));
+    const { meta, bin } = modelFiles(m, { wall_normal: [normals, [27, 3]] });
+    const split = parseModel({ ...meta, solver: { ...solver, transmural_share: 0.8 } }, bin);
+    expect(split.solver.transmuralShare).toBe(0.8);
+    expect(Array.from(split.wallNormals ?? [])).toEqual(Array.from(normals));
+    expect(() => parseModel({ ...plain.meta, solver: { ...solver, transmural_share: 0.8 } }, plain.bin))
+      .toThrowError(/missing "wall_normal"/);
+  });
+
   it("refuses an array outside model.bin and a wrong version", () => {
     const { meta, bin } = modelFiles(m);
     expect(() => parseModel(meta, bin.slice(0, 100))).toThrowError(ModelError);

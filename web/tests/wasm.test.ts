@@ -108,6 +108,28 @@ describe("cardiokin.wasm through the wrapper", () => {
     reference.dispose();
   });
 
+  it("a model's transmural share splits the expansion: the wall thickens more", () => {
+    const m = cubeGrid(3);
+    const plain = modelFiles(m);
+    const normals = new Float64Array(3 * m.n).map((_, i) => (i % 3 === 2 ? 1 : 0)); // ⊥ the x fibres
+    const { meta, bin } = modelFiles(m, { wall_normal: [normals, [m.n, 3]] });
+    const solver = { ...(meta.solver as Record<string, unknown>), transmural_share: 1 };
+    const hearts = [mod.newHeart(parseModel(plain.meta, plain.bin), true),
+      mod.newHeart(parseModel({ ...meta, solver }, bin), true)];
+    expect(hearts.map((h) => h.transmuralShare())).toEqual([0.5, 1]);
+    const height = hearts.map((heart) => {
+      heart.setCurve(255, { kind: "linear", phases: [0, 1], values: [1, 1] });
+      heart.setParams({ maxContraction: 0.3, iterations: 10, dt: 0.01, damping: 1, cycle: 1, volumePreservation: true });
+      for (let i = 0; i < 20; i++) heart.step();
+      const z = Array.from(heart.positions()).filter((_, i) => i % 3 === 2);
+      heart.dispose();
+      return Math.max(...z) - Math.min(...z);
+    });
+    // s^-β along z: 0.7^-0.5 = 1.20 of the paper's split, 0.7^-1 = 1.43 with all of it
+    // across the wall; the shapes agree with that order.
+    expect(height[1]).toBeGreaterThan(height[0] * 1.05);
+  });
+
   it("a held heart's sliding vertex stays on its pericardium however hard it is pulled", () => {
     const m = cubeGrid(2);
     const bottom = [...Array(9).keys()]; // z = 0: vertices 0..8

@@ -321,6 +321,31 @@ pub unsafe extern "C" fn ck_heart_region_rings(h: *mut Heart) -> i32 {
     heart(h).map_or(-1, |h| h.region_rings() as i32)
 }
 
+/// Splits the fibre's expansion at the transmural share β ∈ [0, 1] about `normals`, 3 numbers
+/// per vertex (β = 1/2, the paper's and a new heart's, ignores them), keeping the state.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused); `normals` must point to 3n
+/// numbers, n the heart's vertex count.
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_transmural_share(h: *mut Heart, share: f64, normals: *const f64) -> i32 {
+    status("ck_heart_set_transmural_share", || {
+        let heart = heart(h)?;
+        let n = heart.n_vertices();
+        let flat = slice("normals", normals, elements("normals", n, 3)?)?;
+        heart.set_transmural_share(share, &vec3s(flat))
+    })
+}
+
+/// The transmural share β of a heart, NaN for a bad handle.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused).
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_transmural_share(h: *mut Heart) -> f64 {
+    heart(h).map_or(f64::NAN, |h| h.transmural_share())
+}
+
 /// Switches the shape matching to f32 (0, a new heart's) or f64 (1), keeping the state.
 ///
 /// # Safety

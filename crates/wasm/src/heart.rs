@@ -48,6 +48,8 @@ pub struct Heart {
     solver: Solver,
     /// f32 unless set: the page's real-time path (docs/decisions.md, "f32 path").
     supports: Option<OwnedSupports>,
+    /// The wall normals and transmural share as given, where the expansion is split.
+    wall: Option<(Vec<Vec3>, f64)>,
     labels: Vec<u8>,
     delay: Vec<f64>,
     /// Curves by label; `DEFAULT_CURVE` holds the default (Fig. 5A until set).
@@ -126,6 +128,7 @@ impl Heart {
             rest,
             solver,
             supports: None,
+            wall: None,
             labels: input.labels.to_vec(),
             delay: input.delay.to_vec(),
             curves,
@@ -176,6 +179,9 @@ impl Heart {
         let mut solver = new_solver(&self.rest, weights, self.solver.precision())?;
         let err = |e: cardiokin_core::CoreError| e.to_string();
         solver.set_region_rings(self.solver.region_rings()).map_err(err)?;
+        if let Some((normals, share)) = &self.wall {
+            solver.set_transmural_share(*share, normals).map_err(err)?;
+        }
         solver
             .set_state(self.solver.positions(), self.solver.velocities())
             .map_err(err)?;
@@ -194,6 +200,22 @@ impl Heart {
 
     pub fn region_rings(&self) -> usize {
         self.solver.region_rings()
+    }
+
+    /// Splits the fibre's expansion at the transmural share β about the wall normals (one per
+    /// vertex); β = 1/2, the paper's and a new heart's, drops them. Refused as the core
+    /// refuses them, and then nothing changes.
+    pub fn set_transmural_share(&mut self, share: f64, normals: &[Vec3]) -> Result<(), String> {
+        self.solver
+            .set_transmural_share(share, normals)
+            .map_err(|e| e.to_string())?;
+        let split = self.solver.transmural_share() != cardiokin_core::contraction::PAPER_TRANSMURAL_SHARE;
+        self.wall = split.then(|| (normals.to_vec(), share));
+        Ok(())
+    }
+
+    pub fn transmural_share(&self) -> f64 {
+        self.solver.transmural_share()
     }
 
     /// Switches the float type of the shape matching, keeping the state.

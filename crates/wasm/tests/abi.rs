@@ -359,6 +359,45 @@ fn region_rings_widen_the_regions_keep_the_state_and_survive_a_weight_switch() {
 }
 
 #[test]
+fn a_split_expansion_changes_the_beat_survives_a_weight_switch_and_refuses_bad_normals() {
+    let (paper, split) = (Cube::new(), Cube::new());
+    let normals: Vec<f64> = (0..8).flat_map(|_| [0.0, 0.0, 1.0]).collect(); // ⊥ the x fibres
+    unsafe {
+        assert_eq!(ck_heart_transmural_share(paper.h), 0.5);
+        assert_eq!(
+            ck_heart_set_transmural_share(split.h, 0.9, normals.as_ptr()),
+            0,
+            "{}",
+            error()
+        );
+        assert_eq!(ck_heart_transmural_share(split.h), 0.9);
+        assert_eq!(ck_heart_set_weights(split.h, 1), 0);
+        assert_eq!(ck_heart_set_weights(paper.h, 1), 0);
+        assert_eq!(ck_heart_transmural_share(split.h), 0.9, "kept by the rebuilt solver");
+        for c in [&paper, &split] {
+            assert_eq!(ck_heart_set_params(c.h, 0.3, 10, 0.25, 1.0, 1.0, 1), 0);
+            for _ in 0..2 {
+                assert_eq!(ck_heart_step(c.h), 0);
+            }
+        }
+        let gap = paper
+            .positions()
+            .iter()
+            .zip(split.positions())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(gap > 1e-3, "the split moved the cube by {gap} only");
+        let along: Vec<f64> = (0..8).flat_map(|_| [1.0, 0.0, 0.0]).collect();
+        assert_eq!(ck_heart_set_transmural_share(split.h, 0.7, along.as_ptr()), 1);
+        assert!(error().contains("wall normal of vertex 0"), "{}", error());
+        assert_eq!(ck_heart_set_transmural_share(split.h, 0.7, std::ptr::null()), 1);
+        assert!(error().contains("normals"), "{}", error());
+        assert_eq!(ck_heart_transmural_share(split.h), 0.9, "refused: nothing changed");
+        assert!(ck_heart_transmural_share(std::ptr::dangling_mut()).is_nan());
+    }
+}
+
+#[test]
 fn the_checks_without_a_heart_agree_with_the_setters() {
     let c = Cube::new();
     let params = [

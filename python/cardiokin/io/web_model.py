@@ -19,7 +19,7 @@ import numpy as np
 from cardiokin.errors import InputError
 from cardiokin.io.atomic import write_bytes, write_json
 from cardiokin.model import Model
-from cardiokin.params import PAPER_TRANSMURAL_SHARE, SolverParams
+from cardiokin.params import SolverParams
 from cardiokin.timing import Timing
 
 __all__ = ["FORMAT", "VERSION", "DEFAULT_CURVE_LABEL", "WebModel", "read_web_model",
@@ -80,13 +80,10 @@ def _timing_json(timing: Timing) -> dict[str, Any]:
 
 def _solver_json(s: SolverParams) -> dict[str, Any]:
     """The step parameters the page starts with (gravity and threads are not the page's)."""
-    if s.transmural_share != PAPER_TRANSMURAL_SHARE:
-        raise InputError(f"solver.transmural_share = {s.transmural_share}: the browser's core "
-                         f"splits the fibre's expansion evenly only (the paper's "
-                         f"{PAPER_TRANSMURAL_SHARE}); export the model without it")
     return {"max_contraction": s.max_contraction, "stiffness_iterations": s.stiffness_iterations,
             "dt_s": s.dt, "damping": s.damping, "weights": s.weights,
-            "volume_preservation": s.volume_preservation, "region_rings": s.region_rings}
+            "volume_preservation": s.volume_preservation, "region_rings": s.region_rings,
+            "transmural_share": s.transmural_share}
 
 
 def _dtype_name(arr: np.ndarray) -> str:

@@ -29,7 +29,8 @@ from cardiokin.measures.lv import LVMeasures
 from cardiokin.mesh import boundary_loops
 from cardiokin.model import Model
 from cardiokin.ordering import VertexOrder
-from cardiokin.params import SolverParams
+from cardiokin.params import PAPER_TRANSMURAL_SHARE, SolverParams
+from cardiokin.simulation import WALL_NORMAL
 from cardiokin.supports import Supports
 from cardiokin.timing import Timing
 
@@ -54,14 +55,18 @@ def write_web_model(folder: str | Path, model: Model, timing: Timing,
     pairs = lv_thickness_pairs(model)
     if pairs is not None:
         arrays["lv_thickness_pairs"] = pairs
+    solver = solver or SolverParams()
+    if solver.transmural_share != PAPER_TRANSMURAL_SHARE:
+        arrays[WALL_NORMAL] = _wall_normals(model, solver.transmural_share)
     order = VertexOrder.of_mesh(model.n_vertices, model.tets)
-    return write_web_files(folder, model, in_order(arrays, order), chambers, timing,
-                           solver or SolverParams(), boundary)
+    return write_web_files(folder, model, in_order(arrays, order), chambers, timing, solver,
+                           boundary)
 
 
 #: The web model's arrays with one row per vertex; NOT_VERTEX_INDEXED are per tet or per
 #: sliding vertex; every other array holds vertex indices.
-PER_VERTEX = ("positions", "masses", "fibers", "labels", "delay", "activation", "depth")
+PER_VERTEX = ("positions", "masses", "fibers", "labels", "delay", "activation", "depth",
+              "wall_normal")
 NOT_VERTEX_INDEXED = ("cell_labels", "sliding_stiffness")
 
 
@@ -78,6 +83,16 @@ def in_order(arrays: Mapping[str, np.ndarray], order: VertexOrder) -> dict[str, 
         else:
             raise AssertionError(f"web model array {name!r} is neither per vertex nor indices")
     return out
+
+
+def _wall_normals(model: Model, share: float) -> np.ndarray:
+    """The wall normals the page's core splits the expansion about (as `Simulation` reads
+    them)."""
+    normals = model.point_data.get(WALL_NORMAL)
+    if normals is None:
+        raise InputError(f"solver.transmural_share = {share} needs the model's wall normals, "
+                         f"point_data[{WALL_NORMAL!r}] (cardiokin.fibers.rules.wall_normals)")
+    return np.asarray(normals, dtype=np.float64)
 
 
 def _core_arrays(model: Model, kwargs: Mapping[str, Any],

@@ -24,6 +24,8 @@ export interface SolverDefaults {
   volumePreservation: boolean;
   /** Rings of neighbours in every region (1, the paper's, where the model does not say). */
   regionRings: number;
+  /** β, the fibre's expansion's share across the wall (0.5, the paper's, where not said). */
+  transmuralShare: number;
 }
 
 /** The pericardium and anchors (docs/algorithm.md, "Supports") that hold the heart. */
@@ -63,6 +65,8 @@ export interface HeartModel {
   solver: SolverDefaults;
   /** null where the heart floats (no "boundary" section or pericardium false). */
   supports: Supports | null;
+  /** Unit wall normals (3 per vertex) where the solver splits the expansion, else null. */
+  wallNormals: Float64Array | null;
 }
 
 export class ModelError extends Error {}
@@ -200,6 +204,8 @@ export function parseModel(meta: unknown, bin: ArrayBuffer): HeartModel {
       placing: "placing" in held ? indices("placing", 1) : new Uint32Array(0),
     };
   }
+  const share = solver.transmural_share === undefined ? 0.5 : num(solver, "transmural_share", "solver");
+  const wallNormals = share === 0.5 ? null : readArray(bin, arrays, "wall_normal", "float64", 3, n) as Float64Array;
   return {
     name: String(m.name ?? "heart"),
     vertexCount: n,
@@ -230,8 +236,10 @@ export function parseModel(meta: unknown, bin: ArrayBuffer): HeartModel {
       weights,
       volumePreservation: solver.volume_preservation !== false,
       regionRings: solver.region_rings === undefined ? 1 : num(solver, "region_rings", "solver"),
+      transmuralShare: share,
     },
     supports,
+    wallNormals,
   };
 }
 

@@ -24,6 +24,8 @@ interface Exports {
   ck_heart_precision(h: Ptr): number;
   ck_heart_set_region_rings(h: Ptr, rings: number): number;
   ck_heart_region_rings(h: Ptr): number;
+  ck_heart_set_transmural_share(h: Ptr, share: number, normals: Ptr): number;
+  ck_heart_transmural_share(h: Ptr): number;
   ck_heart_set_supports(h: Ptr, surface: Ptr, k: number, sliding: Ptr, ns: number, stiffness: Ptr,
                         anchored: Ptr, na: number, anchorStiffness: number, placing: Ptr, np: number): number;
   ck_heart_clear_supports(h: Ptr): number;
@@ -215,6 +217,7 @@ export class WasmHeart {
         anisotropic ? 0 : 1));
     if (this.handle === 0) throw new WasmError(`ck_heart_new: ${mod.lastError()}`);
     if (model.solver.regionRings !== 1) this.setRegionRings(model.solver.regionRings);
+    if (model.wallNormals) this.setTransmuralShare(model.solver.transmuralShare, model.wallNormals);
     if (model.supports) this.setSupports(model.supports);
   }
 
@@ -225,6 +228,17 @@ export class WasmHeart {
 
   regionRings(): number {
     return this.ex.ck_heart_region_rings(this.handle);
+  }
+
+  /** Splits the fibre's expansion at β about the wall normals (3 per vertex), keeping the state. */
+  setTransmuralShare(share: number, normals: Float64Array): void {
+    const status = this.mod.withArrays([normals],
+      ([p]) => this.ex.ck_heart_set_transmural_share(this.handle, share, p));
+    this.mod.check(status, "transmural share");
+  }
+
+  transmuralShare(): number {
+    return this.ex.ck_heart_transmural_share(this.handle);
   }
 
   /** Holds the heart by its pericardium and anchors (null lets it float). */
