@@ -75,3 +75,31 @@ def test_invalid_toml_and_missing_file(tmp_path: Path) -> None:
 def test_sections_must_be_tables() -> None:
     with pytest.raises(InputError, match=r"\[solver\] must be a table"):
         parse_scenario({"model": {"builtin": "lv-cylinder"}, "solver": 3})
+
+
+def test_the_anatomical_heart_takes_its_calibrated_defaults_under_what_the_scenario_sets(
+        ) -> None:
+    from cardiokin.scenario import ANATOMICAL_CALIBRATION
+
+    s = parse_scenario({"model": {"builtin": "anatomical"}})
+    assert s.model.calibrated is True
+    solver = ANATOMICAL_CALIBRATION["solver"]
+    assert (s.solver.max_contraction, s.solver.transmural_share) == (
+        solver["max_contraction"], solver["transmural_share"])
+    assert s.contraction.amc == ANATOMICAL_CALIBRATION["contraction"]["amc"]
+    assert s.fibers.chamber_helix == ANATOMICAL_CALIBRATION["fibers"]["chamber_helix"]
+    mine = parse_scenario({"model": {"builtin": "anatomical"}, "solver": {"max_contraction": 0.5},
+                           "contraction": {"amc": {"LV": 0.4}},
+                           "fibers": {"chamber_helix": {"RV": [80.0, -80.0]}}})
+    assert mine.solver.max_contraction == 0.5  # the scenario's key wins
+    assert mine.solver.transmural_share == solver["transmural_share"]  # the unset one is filled
+    assert mine.contraction.amc == {"LV": 0.4, "RV": 0.75}  # tables merge key by key
+    assert mine.fibers.chamber_helix == {"RV": [80.0, -80.0]}
+    paper = parse_scenario({"model": {"builtin": "anatomical", "calibrated": False}})
+    assert paper.solver == parse_scenario({"model": {"builtin": "four-chamber"}}).solver
+    assert paper.contraction.amc == {} and paper.fibers.chamber_helix == {}
+    assert parse_scenario({"model": {"builtin": "four-chamber"}}).model.calibrated is False
+    with pytest.raises(InputError, match="only the built-in anatomical heart has calibrated"):
+        parse_scenario({"model": {"builtin": "four-chamber", "calibrated": True}})
+    with pytest.raises(InputError, match="model.calibrated must be true or false"):
+        parse_scenario({"model": {"builtin": "anatomical", "calibrated": "yes"}})

@@ -35,7 +35,11 @@ def heart() -> Model:
 
 @cache
 def small_cylinder() -> Model:
-    return lv_cylinder(radial=3, circumferential=16, axial=5)
+    """The small LV cylinder, with its radial wall normals for the orthotropic split."""
+    m = lv_cylinder(radial=3, circumferential=16, axial=5)
+    return Model(m.points, m.tets, fibers=m.fibers, surfaces=m.surfaces,
+                 vertex_groups=m.vertex_groups, axis=m.axis,
+                 point_data={**m.point_data, "wall_normal": m.points * [1.0, 1.0, 0.0]})
 
 
 def held_cylinder(model: Model, **kw: float) -> Supports:
@@ -142,16 +146,19 @@ def test_bad_supports_are_refused_with_a_reason() -> None:
 @given(seed=st.integers(0, 10_000), max_contraction=st.floats(0.0, 0.99),
        damping=st.floats(0.0, 1.0), dt=st.sampled_from([0.001, 0.01, 0.1]),
        stiffness=st.floats(0.0, 1.0), anchor_stiffness=st.floats(0.0, 1.0),
-       magnitude=st.floats(3.0, 15.0), volume_preservation=st.booleans())
+       magnitude=st.floats(3.0, 15.0), volume_preservation=st.booleans(),
+       share=st.sampled_from([0.5, 0.0, 1.0]) | st.floats(0.0, 1.0))
 def test_extreme_forces_leave_a_finite_state(seed: int, max_contraction: float, damping: float,
                                              dt: float, stiffness: float,
                                              anchor_stiffness: float, magnitude: float,
-                                             volume_preservation: bool) -> None:
-    """Any forces (up to 1e15 µN on a ~1e-3 g vertex), A^mc, ζ, h and stiffness: every frame
-    either leaves finite positions or is refused with the state kept (which is finite)."""
+                                             volume_preservation: bool, share: float) -> None:
+    """Any forces (up to 1e15 µN on a ~1e-3 g vertex), A^mc, ζ, h, stiffness and transmural
+    share: every frame either leaves finite positions or is refused with the state kept
+    (which is finite)."""
     model = small_cylinder()
     sim = Simulation(model, max_contraction=max_contraction, damping=damping, dt=dt,
                      volume_preservation=volume_preservation, threads=1,
+                     transmural_share=share,
                      supports=held_cylinder(model, stiffness=stiffness,
                                             anchor_stiffness=anchor_stiffness))
     rng = np.random.default_rng(seed)
@@ -170,15 +177,16 @@ def test_extreme_forces_leave_a_finite_state(seed: int, max_contraction: float, 
 
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 10_000), max_contraction=st.floats(0.0, 0.99),
-       magnitude=st.floats(3.0, 9.0))
+       magnitude=st.floats(3.0, 9.0), share=st.floats(0.0, 1.0))
 def test_the_pericardium_bounds_what_any_force_can_do(seed: int, max_contraction: float,
-                                                       magnitude: float) -> None:
+                                                       magnitude: float, share: float) -> None:
     """At k = 1 and ζ = 1 a frame lands on g + h² f/m with the held goals g on the rest surface
     (sliding) or at rest (anchored): however large the force, a held vertex is never further
     from its support than h² |f|/m, and once the force stops it is back on it at once."""
     model = small_cylinder()
     supports = held_cylinder(model)
-    sim = Simulation(model, max_contraction=max_contraction, threads=1, supports=supports)
+    sim = Simulation(model, max_contraction=max_contraction, threads=1, supports=supports,
+                     transmural_share=share)
     rng = np.random.default_rng(seed)
     forces = rng.normal(size=(model.n_vertices, 3)) * 10.0 ** magnitude
     sim.set_forces(forces)

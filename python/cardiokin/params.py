@@ -84,7 +84,7 @@ class SolverParams:
     region_rings: int = 1
     #: β ∈ [0, 1], the share of the fibre's volume-preserving expansion that thickens the
     #: wall: s^-β along the wall normal, s^-(1-β) across the fibre in the wall. 0.5 is the
-    #: paper's eq. 2 (even); a real wall thickens more than it widens (docs/physics.md).
+    #: paper's eq. 2 (even); a real wall thickens more than it widens (docs/algorithm.md).
     #: Other values need the model's wall normals (`point_data["wall_normal"]`).
     transmural_share: float = PAPER_TRANSMURAL_SHARE
 

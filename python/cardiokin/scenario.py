@@ -11,6 +11,8 @@ Example::
     [model]
     builtin = "four-chamber"      # or "anatomical" (a real heart), or: file = "heart.vtu"
     resolution = "B"
+    # calibrated = false          # anatomical: the paper's defaults, not its calibrated
+                                  # ones (ANATOMICAL_CALIBRATION, docs/anatomy.md)
     # builtin = "lv-cylinder" takes its size in [model.cylinder]: vertex counts radial,
     # circumferential, axial; inner_diameter, wall_thickness, length (mm); density (g/mm³)
 
@@ -115,6 +117,9 @@ class ModelSpec:
     #: The built-in lv-cylinder's size (CYLINDER_COUNTS, CYLINDER_SIZES); unset keys keep
     #: cardiokin.geometry.lv_cylinder's defaults.
     cylinder: dict[str, Any] = field(default_factory=dict)
+    #: Whether the unset keys of `ANATOMICAL_CALIBRATION` take its values (None: yes for the
+    #: built-in anatomical heart, the only model with a calibration; false: the paper's).
+    calibrated: bool | None = None
 
 
 @dataclass
@@ -230,7 +235,17 @@ SECTIONS = {"model": ModelSpec, "fibers": FiberSpec, "timing": TimingSpec,
             "contraction": ContractionSpec, "activation": ActivationSpec,
             "solver": SolverSpec, "boundary": BoundarySpec, "output": OutputSpec}
 #: Keys whose default None stands for "decided by the model", given as true or false.
-OPTIONAL_BOOLS = ("boundary.pericardium",)
+OPTIONAL_BOOLS = ("boundary.pericardium", "model.calibrated")
+
+#: The built-in anatomical heart's calibrated defaults: chosen by a search against the
+#: healthy-adult ranges on its model B (docs/anatomy.md, "Calibrated defaults"), so its
+#: measures there are a calibration, not a prediction. Keys a scenario sets keep its values;
+#: `[model] calibrated = false` gives the paper's defaults instead.
+ANATOMICAL_CALIBRATION: dict[str, dict[str, Any]] = {
+    "solver": {"max_contraction": 0.44, "transmural_share": 0.6},
+    "contraction": {"amc": {"RV": 0.75}},
+    "fibers": {"chamber_helix": {"RV": [65.0, -65.0]}},
+}
 
 
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
@@ -265,10 +280,43 @@ def parse_scenario(data: dict[str, Any], base: Path = Path("."),
     if not isinstance(data, dict):
         raise InputError(f"a scenario must be a table (a dict of sections), got {show(data)}")
     _no_unknown("scenario", data, SECTIONS)
+    data = _calibrated(data)
     sections = {name: _section(name, data.get(name, {}), base) for name in SECTIONS}
     scenario = Scenario(**sections, source=source)
     _check(scenario)
     return scenario
+
+
+def _calibrated(data: dict[str, Any]) -> dict[str, Any]:
+    """The scenario with `[model] calibrated` decided and, where true, the calibration's
+    values under every key it leaves unset (tables merged key by key); malformed sections
+    pass through for `_section` to name."""
+    model = data.get("model", {})
+    if not isinstance(model, dict):
+        return data
+    anatomical = model.get("builtin") == "anatomical"
+    wanted = model.get("calibrated", anatomical)
+    if wanted is True and not anatomical:
+        raise InputError("model.calibrated: only the built-in anatomical heart has calibrated "
+                         "defaults (docs/anatomy.md)")
+    out = {**data, "model": {**model, "calibrated": wanted}}
+    if wanted is True:
+        for name, defaults in ANATOMICAL_CALIBRATION.items():
+            given = out.get(name, {})
+            if isinstance(given, dict):
+                out[name] = _under(defaults, given)
+    return out
+
+
+def _under(defaults: dict[str, Any], given: dict[str, Any]) -> dict[str, Any]:
+    """`given` with `defaults` filling what it leaves unset, tables merged key by key."""
+    out = dict(given)
+    for key, value in defaults.items():
+        if key not in out:
+            out[key] = value
+        elif isinstance(value, dict) and isinstance(out[key], dict):
+            out[key] = _under(value, out[key])
+    return out
 
 
 def _section(name: str, raw: Any, base: Path) -> Any:

@@ -30,7 +30,7 @@ pub const PAPER_TRANSMURAL_SHARE: f64 = 0.5;
 /// T = s d dᵀ + s^{−(1−β)} c cᵀ + s^{−β} n nᵀ (c = n × d, in the wall), so det T = 1 for
 /// every β ∈ [0, 1], the transmural share of the expansion. β = 1/2 is eq. 2 (q = 0, the
 /// same operations as `contraction_tensor`); β = 1 keeps the in-wall cross-fibre length and
-/// thickens the wall by 1/s, as the sheets' shear does in a real wall (docs/physics.md).
+/// thickens the wall by 1/s, as the sheets' shear does in a real wall (docs/algorithm.md).
 #[inline]
 pub fn orthotropic_scalings(s: f64, share: f64) -> [f64; 3] {
     if share == PAPER_TRANSMURAL_SHARE {

@@ -198,7 +198,7 @@ impl<F: Float> Kernel<F> {
 /// The parts of a kernel one matching pass reads.
 struct KernelView<'a, F> {
     fibers: &'a [Vec3],
-    /// Wall normals ⊥ fibres, where the expansion is split (docs/physics.md).
+    /// Wall normals ⊥ fibres, where the expansion is split (docs/algorithm.md).
     normals: Option<&'a [Vec3]>,
     rest: &'a [Vec3F<F>],
     rest_centre: &'a [Vec3F<F>],
