@@ -104,4 +104,28 @@ describe("Controller (headless)", () => {
     expect(app.params.cycle).toBe(2);
     expect(app.phase()).toBeCloseTo(0.03 / 2, 12);
   });
+
+  it("the transmural share changes the beat where the model has wall normals, and only there", async () => {
+    const mesh = cubeGrid(3, 10);
+    const normals = new Float64Array(3 * mesh.n).map((_, i) => (i % 3 === 2 ? 1 : 0)); // ⊥ the x fibres
+    const split = modelFiles(mesh, { wall_normal: [normals, [mesh.n, 3]] });
+    const meta = { ...split.meta, solver: { ...(split.meta.solver as object), transmural_share: 0.5 } };
+    const model = parseModel(meta, split.bin);
+    const beat = async (share: number | null) => {
+      const app = new Controller(wasm, model, new RecordingRenderer());
+      app.setParams({ maxContraction: 0.3 });
+      if (share !== null) app.setParams({ transmuralShare: share });
+      await app.advance(20);
+      const z = Array.from({ length: mesh.n }, (_, i) => app.vertex(i)[2]);
+      return Math.max(...z) - Math.min(...z);
+    };
+    // Every expansion across z (the wall normal here): the cube grows taller than at 0.5.
+    const [paper, thick] = [await beat(null), await beat(1)];
+    expect(thick).toBeGreaterThan(paper * 1.02);
+    const { app } = controller(); // no wall normals: only the paper's split
+    expect(app.model.wallNormals).toBeNull();
+    expect(() => app.setParams({ transmuralShare: 0.8 })).toThrowError(/needs the model's wall normals/);
+    expect(() => app.setParams({ transmuralShare: 1.5 })).toThrowError(/in \[0, 1\]/);
+    expect(app.params.transmuralShare).toBe(0.5);
+  });
 });

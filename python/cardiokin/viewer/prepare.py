@@ -56,8 +56,8 @@ def write_web_model(folder: str | Path, model: Model, timing: Timing,
     if pairs is not None:
         arrays["lv_thickness_pairs"] = pairs
     solver = solver or SolverParams()
-    if solver.transmural_share != PAPER_TRANSMURAL_SHARE:
-        arrays[WALL_NORMAL] = _wall_normals(model, solver.transmural_share)
+    if solver.transmural_share != PAPER_TRANSMURAL_SHARE or WALL_NORMAL in model.point_data:
+        arrays[WALL_NORMAL] = _wall_normals(model, solver.transmural_share)  # the page's β too
     order = VertexOrder.of_mesh(model.n_vertices, model.tets)
     return write_web_files(folder, model, in_order(arrays, order), chambers, timing, solver,
                            boundary)

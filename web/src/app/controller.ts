@@ -4,7 +4,7 @@
 
 import type { CurveSpec, HeartModel } from "../model/format";
 import type { CardiokinWasm } from "../wasm/heart";
-import { initialCurves, initialParams, PageHost, Params, Report, SolverHost } from "./solver";
+import { checkTransmuralShare, initialCurves, initialParams, PageHost, Params, Report, SolverHost } from "./solver";
 import { Clock, phaseOf } from "../logic/clock";
 import { VolumeTracker } from "../logic/volumes";
 import { applyInterp, clipTriangles, Interp, planeDistances, sliceTets } from "../logic/slice";
@@ -251,6 +251,7 @@ export class Controller {
   setParams(change: Partial<Params>): void {
     const next = { ...this.params, ...change };
     this.wasm.checkParams(next); // throws, naming the parameter, before anything changes
+    checkTransmuralShare(this.model, next.transmuralShare);
     this.solver.send({ kind: "params", params: next });
     this.params = next;
     this.clock.dt = next.dt;

@@ -13,6 +13,20 @@ import type { Vec3 } from "../logic/plane";
 
 export interface Params extends SolverParams {
   anisotropic: boolean;
+  /** β, the fibre's expansion's share across the wall (docs/algorithm.md, "Orthotropic split"). */
+  transmuralShare: number;
+}
+
+/** β = 0.5: the paper's even split, the only one a model without wall normals can take. */
+export const PAPER_TRANSMURAL_SHARE = 0.5;
+
+/** Refuses a transmural share outside [0, 1], or other than the paper's on a model without
+ * wall normals, before anything changes. */
+export function checkTransmuralShare(model: HeartModel, share: number): void {
+  if (!(share >= 0 && share <= 1)) throw new Error(`transmural share must be in [0, 1], got ${share}`);
+  if (share !== PAPER_TRANSMURAL_SHARE && model.wallNormals === null) {
+    throw new Error(`transmural share ${share} needs the model's wall normals, which this model has not`);
+  }
 }
 
 /** Largest drag pull as a fraction of the heart's radius (a wild drag cannot fling it). */
@@ -75,7 +89,7 @@ export function initialParams(model: HeartModel): Params {
   return {
     maxContraction: s.maxContraction, iterations: s.stiffnessIterations, dt: s.dt,
     damping: s.damping, cycle: model.cycle, volumePreservation: s.volumePreservation,
-    anisotropic: s.weights === "anisotropic",
+    anisotropic: s.weights === "anisotropic", transmuralShare: s.transmuralShare,
   };
 }
 
@@ -107,6 +121,7 @@ export class SolverCore {
       case "params":
         this.heart.setParams(c.params);
         if (c.params.anisotropic !== this.params.anisotropic) this.heart.setAnisotropic(c.params.anisotropic);
+        if (c.params.transmuralShare !== this.params.transmuralShare) this.setShare(c.params.transmuralShare);
         this.params = c.params;
         return;
       case "curve":
@@ -122,6 +137,13 @@ export class SolverCore {
         if (!c.grab) this.heart.clearForces();
         this.grab = c.grab;
     }
+  }
+
+  /** The split about the model's wall normals (a model without them keeps the paper's). */
+  private setShare(share: number): void {
+    checkTransmuralShare(this.model, share);
+    const normals = this.model.wallNormals ?? new Float64Array(3 * this.model.vertexCount);
+    this.heart.setTransmuralShare(share, normals);
   }
 
   run(job: Job): Report {

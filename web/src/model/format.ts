@@ -65,7 +65,7 @@ export interface HeartModel {
   solver: SolverDefaults;
   /** null where the heart floats (no "boundary" section or pericardium false). */
   supports: Supports | null;
-  /** Unit wall normals (3 per vertex) where the solver splits the expansion, else null. */
+  /** Unit wall normals (3 per vertex) where the model has them (any split needs them), else null. */
   wallNormals: Float64Array | null;
 }
 
@@ -205,7 +205,9 @@ export function parseModel(meta: unknown, bin: ArrayBuffer): HeartModel {
     };
   }
   const share = solver.transmural_share === undefined ? 0.5 : num(solver, "transmural_share", "solver");
-  const wallNormals = share === 0.5 ? null : readArray(bin, arrays, "wall_normal", "float64", 3, n) as Float64Array;
+  // Optional, but needed by any split other than the paper's (then "missing" names it).
+  const wallNormals = !("wall_normal" in arrays) && share === 0.5 ? null
+    : readArray(bin, arrays, "wall_normal", "float64", 3, n) as Float64Array;
   return {
     name: String(m.name ?? "heart"),
     vertexCount: n,

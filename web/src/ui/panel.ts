@@ -37,6 +37,8 @@ export class Panel {
       section("Heart",
         slider("Max contraction", "max-contraction", 0, 0.9, 0.01, p.maxContraction,
           (v) => app.setParams({ maxContraction: v }), (v) => v.toFixed(2)),
+        ...(app.model.wallNormals === null ? [] : [slider("Thickening share β", "transmural-share", 0, 1, 0.05,
+          p.transmuralShare, (v) => app.setParams({ transmuralShare: v }), (v) => v.toFixed(2))]),
         slider("Stiffness iterations", "iterations", 1, 30, 1, p.iterations, (v) => app.setParams({ iterations: v })),
         slider("Cycle length (s)", "cycle", 0.4, 2, 0.05, p.cycle, (v) => app.setParams({ cycle: v }), (v) => v.toFixed(2)),
         select("Weights", "weights", [["anisotropic", "anisotropic (fibres)"], ["isotropic", "isotropic"]],
