@@ -553,7 +553,9 @@ def test_a_split_without_wall_normals_is_refused(cylinder: Model) -> None:
         Simulation(cylinder, transmural_share=0.8)
     with pytest.raises(InputError, match="transmural_share"):
         Simulation(cylinder, transmural_share=1.5)
+    normals = cylinder.points * [1.0, 1.0, 0.0]
+    normals[37] = cylinder.fibers[37]  # one along its fibre, named in the model's numbering
     along = Model(cylinder.points, cylinder.tets, fibers=cylinder.fibers,
-                  point_data={"wall_normal": cylinder.fibers})
-    with pytest.raises(InputError, match=r"wall normal of vertex \d+ .* not along its fibre"):
+                  point_data={"wall_normal": normals})
+    with pytest.raises(InputError, match=r"wall normal of vertex 37 .* not along its fibre"):
         Simulation(along, transmural_share=0.8)
