@@ -529,10 +529,10 @@ def wall_thickness(x: np.ndarray, depth: np.ndarray) -> float:
 
 
 def test_the_split_expansion_thickens_the_wall_more(cylinder: Model) -> None:
-    radial = cylinder.points * [1.0, 1.0, 0.0]  # the wall's normal; the fibres are ⊥ it
-    model = Model(cylinder.points, cylinder.tets, fibers=cylinder.fibers,
-                  surfaces=cylinder.surfaces, axis=cylinder.axis,
-                  point_data={**cylinder.point_data, "wall_normal": radial})
+    model = cylinder  # lv_cylinder carries its radial wall normals
+    np.testing.assert_allclose(model.point_data["wall_normal"],
+                               model.points * [1, 1, 0] / np.linalg.norm(model.points[:, :2],
+                                                                          axis=1)[:, None])
     depth = cylinder.point_data["wall_fraction"]
     rest = wall_thickness(model.points, depth)
     thickness = {}
@@ -549,8 +549,9 @@ def test_the_split_expansion_thickens_the_wall_more(cylinder: Model) -> None:
 
 
 def test_a_split_without_wall_normals_is_refused(cylinder: Model) -> None:
+    bare = Model(cylinder.points, cylinder.tets, fibers=cylinder.fibers)
     with pytest.raises(InputError, match=r"transmural_share = 0.8 .* wall normals"):
-        Simulation(cylinder, transmural_share=0.8)
+        Simulation(bare, transmural_share=0.8)
     with pytest.raises(InputError, match="transmural_share"):
         Simulation(cylinder, transmural_share=1.5)
     normals = cylinder.points * [1.0, 1.0, 0.0]

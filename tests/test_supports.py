@@ -35,11 +35,7 @@ def heart() -> Model:
 
 @cache
 def small_cylinder() -> Model:
-    """The small LV cylinder, with its radial wall normals for the orthotropic split."""
-    m = lv_cylinder(radial=3, circumferential=16, axial=5)
-    return Model(m.points, m.tets, fibers=m.fibers, surfaces=m.surfaces,
-                 vertex_groups=m.vertex_groups, axis=m.axis,
-                 point_data={**m.point_data, "wall_normal": m.points * [1.0, 1.0, 0.0]})
+    return lv_cylinder(radial=3, circumferential=16, axial=5)
 
 
 def held_cylinder(model: Model, **kw: float) -> Supports:

@@ -81,7 +81,12 @@ def _with_wall_normals(model: Model, s: Scenario) -> Model:
         return model
     from cardiokin.fibers.rules import wall_normals
 
-    return _replace(model, model.require_fibers(), {WALL_NORMAL: wall_normals(model)})
+    try:
+        normals = wall_normals(model)
+    except InputError as exc:
+        raise InputError(f"solver.transmural_share = {s.solver.transmural_share} needs wall "
+                         f"normals, from the depth: {exc}") from None
+    return _replace(model, model.require_fibers(), {WALL_NORMAL: normals})
 
 
 def _geometry(s: Scenario) -> Model:

@@ -29,7 +29,7 @@ def lv_cylinder(inner_diameter: float = 45.0, wall_thickness: float = 10.0,
     vertex groups inner_grid / outer_grid ((circumferential, axial) vertex indices of the
     inner and outer walls, axial index increasing with z) and top / bottom, and a
     "wall_fraction" point field (0 endocardium .. 1 epicardium; not the heart's "depth",
-    which runs the other way).
+    which runs the other way) and the radial "wall_normal" (the orthotropic split's).
     """
     _check_sizes(inner_diameter, wall_thickness, length, radial, circumferential, axial)
     index = np.arange(radial * circumferential * axial).reshape(radial, circumferential, axial)
@@ -46,8 +46,10 @@ def lv_cylinder(inner_diameter: float = 45.0, wall_thickness: float = 10.0,
     fibers = helix_fibers(points, depth, helix_endo, helix_epi, transverse)
     groups = {"inner_grid": index[0].copy(), "outer_grid": index[-1].copy(),
               "top": index[:, :, -1].ravel(), "bottom": index[:, :, 0].ravel()}
+    radial = np.stack([np.cos(theta), np.sin(theta), np.zeros_like(theta)], axis=1)
     return Model(points, tets, fibers=fibers, density=density, surfaces=surfaces,
-                 vertex_groups=groups, point_data={"wall_fraction": depth},
+                 vertex_groups=groups,
+                 point_data={"wall_fraction": depth, "wall_normal": radial},
                  axis=np.array([0.0, 0.0, 1.0]), name="lv_cylinder")
 
 
