@@ -46,10 +46,10 @@ def lv_cylinder(inner_diameter: float = 45.0, wall_thickness: float = 10.0,
     fibers = helix_fibers(points, depth, helix_endo, helix_epi, transverse)
     groups = {"inner_grid": index[0].copy(), "outer_grid": index[-1].copy(),
               "top": index[:, :, -1].ravel(), "bottom": index[:, :, 0].ravel()}
-    radial = np.stack([np.cos(theta), np.sin(theta), np.zeros_like(theta)], axis=1)
+    outward = np.stack([np.cos(theta), np.sin(theta), np.zeros_like(theta)], axis=1)
     return Model(points, tets, fibers=fibers, density=density, surfaces=surfaces,
                  vertex_groups=groups,
-                 point_data={"wall_fraction": depth, "wall_normal": radial},
+                 point_data={"wall_fraction": depth, "wall_normal": outward},
                  axis=np.array([0.0, 0.0, 1.0]), name="lv_cylinder")
 
 
