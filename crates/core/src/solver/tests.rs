@@ -322,19 +322,27 @@ fn lane_groups_match_the_one_region_reference_bit_for_bit() {
         })
         .collect();
     let c: Vec<f64> = (0..n).map(|i| (i % 5) as f64 / 4.0).collect();
-    s.update_scalings(&c, 0.4);
-    let Kernels::F64(k) = &mut s.kernel else {
-        panic!("a new solver runs in f64")
-    };
-    for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
-        // Cold starts, as the reference's.
-        k.fits.fill(RegionFit::default());
-        k.shape.copy_from_slice(&twisted);
-        k.match_regions_at(&s.setup, isa);
-        for r in 0..n {
-            let t = contraction_tensor(s.setup.fibers[r], fiber_scaling(c[r], 0.4));
-            let reference = match_region(&s.setup, &twisted, &t, r, f64::NAN);
-            assert_eq!(k.fits[r].map, reference.map, "region {r}, {isa:?}");
+    // The paper's tensor, then the orthotropic split about a smooth field of wall normals.
+    for share in [PAPER_TRANSMURAL_SHARE, 0.8] {
+        let normals: Vec<Vec3> = (0..n).map(|i| [0.1, -0.3, 1.0 + (i as f64 * 0.2).cos()]).collect();
+        s.set_transmural_share(share, &normals).unwrap();
+        s.update_scalings(&c, 0.4);
+        let tensor = |r: usize| match &s.setup.wall {
+            Some(w) => orthotropic_tensor(s.setup.fibers[r], w.normals[r], fiber_scaling(c[r], 0.4), share),
+            None => contraction_tensor(s.setup.fibers[r], fiber_scaling(c[r], 0.4)),
+        };
+        let Kernels::F64(k) = &mut s.kernel else {
+            panic!("a new solver runs in f64")
+        };
+        for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+            // Cold starts, as the reference's.
+            k.fits.fill(RegionFit::default());
+            k.shape.copy_from_slice(&twisted);
+            k.match_regions_at(&s.setup, isa);
+            for r in 0..n {
+                let reference = match_region(&s.setup, &twisted, &tensor(r), r, f64::NAN);
+                assert_eq!(k.fits[r].map, reference.map, "region {r}, {isa:?}, β = {share}");
+            }
         }
     }
 }
