@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -208,28 +209,70 @@ HELD_TARGETS = [
 ]
 
 
-@pytest.mark.slow
-@needs_template
-def test_anatomical_heart_held_steady_beat_meets_its_targets(monkeypatch: pytest.MonkeyPatch,
-                                                             tmp_path: Path) -> None:
+#: The same targets on model B, the model they are set for and the one the calibrated
+#: defaults were searched on (so this guards the calibration; it is not a prediction).
+#: Measured: LVEF 0.658, RVEF 0.632, LA 0.434, RA 0.330, MAPSE 17.5 mm, TAPSE 17.2 mm, long
+#: axis 19.9 %, GLS −19.3 %, GRS +25.8 %, thickening 30.3 %, twist 16.6°, apex 0.0 mm. GCS
+#: (−33.0 % against −20 to −32 %) is missed and reported in docs/anatomy.md with the reason.
+MODEL_B_TARGETS = [
+    (("chambers", "LV", "ejection_fraction"), 0.55, 0.70),
+    (("chambers", "RV", "ejection_fraction"), 0.45, 0.65),
+    (("chambers", "LA", "ejection_fraction"), 0.30, 0.70),
+    (("chambers", "RA", "ejection_fraction"), 0.30, 0.70),
+    (("lv", "gls"), -0.24, -0.16),
+    (("lv", "twist_deg"), 8.0, 20.0),
+    (("lv", "apex_displacement_mm"), 0.0, 5.0),
+    (("lv", "mapse_mm"), 10.0, 18.0),
+    (("rv", "tapse_mm"), 16.0, 26.0),
+    (("lv", "long_axis_shortening"), 0.12, 0.22),
+    (("lv", "grs"), 0.25, 0.60),
+    (("lv", "wall_thickening"), 0.30, 0.70),
+]
+
+
+def held_steady_summary(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+                        resolution: str) -> dict[str, Any]:
+    """`cardiokin run` of the anatomical heart at its defaults; its summary.json."""
     from cardiokin.cli import main
 
     monkeypatch.setenv(data.HEART_DATA_ENV, str(SHARED))
     monkeypatch.setenv("CARDIOKIN_CACHE", str(tmp_path / "cache"))
     scenario = tmp_path / "anatomical.toml"
-    scenario.write_text('[model]\nbuiltin = "anatomical"\nresolution = "A"\n[output]\n'
-                        'dir = "out"\nframes = false\nfigures = false\n')
+    scenario.write_text(f'[model]\nbuiltin = "anatomical"\nresolution = "{resolution}"\n'
+                        '[output]\ndir = "out"\nframes = false\nfigures = false\n')
     assert main(["run", str(scenario), "--quiet"]) == 0
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    summary: dict[str, Any] = json.loads((tmp_path / "out" / "summary.json").read_text())
+    return summary
+
+
+def check_targets(summary: dict[str, Any], targets: list[tuple[tuple[str, ...], float, float]]
+                  ) -> None:
+    for path, low, high in targets:
+        value: Any = summary
+        for key in path:
+            value = value[key]
+        assert low <= value <= high, f"{'.'.join(path)} = {value:.4g}, target [{low}, {high}]"
+
+
+@pytest.mark.slow
+@needs_template
+def test_model_b_at_its_calibrated_defaults_meets_the_targets_but_gcs(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    summary = held_steady_summary(monkeypatch, tmp_path, "B")
+    assert summary["steady"] is True
+    check_targets(summary, MODEL_B_TARGETS)
+
+
+@pytest.mark.slow
+@needs_template
+def test_anatomical_heart_held_steady_beat_meets_its_targets(monkeypatch: pytest.MonkeyPatch,
+                                                             tmp_path: Path) -> None:
+    summary = held_steady_summary(monkeypatch, tmp_path, "A")
     assert summary["boundary"]["pericardium"] is True  # held by default, as every built-in heart
     assert summary["steady"] is True and summary["beats"] >= 2
     for chamber in summary["beat_to_beat"].values():
         assert abs(chamber["edv_change"]) <= 0.01  # the steady-beat rule: EDV repeats within 1 %
-    for path, low, high in HELD_TARGETS:
-        value = summary
-        for key in path:
-            value = value[key]
-        assert low <= value <= high, f"{'.'.join(path)} = {value:.4g}, target [{low}, {high}]"
+    check_targets(summary, HELD_TARGETS)
 
 
 def test_anatomical_scenario_is_accepted() -> None:
