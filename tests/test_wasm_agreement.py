@@ -71,13 +71,18 @@ def run_wasm(folder: Path, frames: int, precision: str) -> tuple[dict[str, Any],
     (SolverParams(region_rings=2), True),
     (SolverParams(transmural_share=0.8), True),
     (SolverParams(transmural_share=0.8, precision="f32"), False),
+    (SolverParams(max_contraction=0.4), "regional"),
+    (SolverParams(max_contraction=0.4, precision="f32"), "regional"),
 ], ids=["defaults", "isotropic-damped-no-volume", "pericardium", "f32", "two-ring-held",
-        "split-held", "split-f32"])
+        "split-held", "split-f32", "regional-held", "regional-f32-held"])
 def test_wasm_and_native_cores_agree(heart: tuple[Model, Any], params: SolverParams,
-                                     held: bool, tmp_path: Path) -> None:
+                                     held: bool | str, tmp_path: Path) -> None:
     model, (timing, kwargs, activation) = heart
     if params.transmural_share != PAPER_TRANSMURAL_SHARE:
         model = with_wall_normals(model)
+    if held == "regional":  # a regional [contraction]: A^mc per vertex, the RV's higher
+        rv = np.array([model.label_names[int(k)] == "RV" for k in model.labels])
+        kwargs = {**kwargs, "vertex_max_contraction": np.where(rv, 0.7, 0.4)}
     assert np.ptp(kwargs["activation_delay"]) > 0.01  # the delays are exercised
     supports = build_supports(model, parse_scenario({"model": {"builtin": "four-chamber"}}))
     supports = supports if held else None

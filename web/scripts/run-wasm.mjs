@@ -92,6 +92,11 @@ function newHeart(mod, model, iterations, precision) {
   if (h === 0) throw new Error(`ck_heart_new: ${mod.error()}`);
   const rings = meta.solver.region_rings ?? 1;
   if (rings !== 1) mod.check(mod.x.ck_heart_set_region_rings(h, rings), "region rings");
+  if (a.vertex_max_contraction) {
+    const amc = mod.put(a.vertex_max_contraction);
+    mod.check(mod.x.ck_heart_set_vertex_max_contraction(h, amc.ptr), "vertex max contraction");
+    mod.free(amc);
+  }
   const share = meta.solver.transmural_share ?? 0.5;
   if (share !== 0.5) {
     const normals = mod.put(a.wall_normal);

@@ -3,6 +3,7 @@ import { readFileSync } from "node:fs";
 import { fileURLToPath } from "node:url";
 import { beforeAll, describe, expect, it } from "vitest";
 import { Controller } from "../src/app/controller";
+import { vertexMaxContraction } from "../src/app/solver";
 import { parseModel } from "../src/model/format";
 import { CardiokinWasm } from "../src/wasm/heart";
 import { cubeGrid } from "./meshes";
@@ -127,5 +128,28 @@ describe("Controller (headless)", () => {
     expect(() => app.setParams({ transmuralShare: 0.8 })).toThrowError(/needs the model's wall normals/);
     expect(() => app.setParams({ transmuralShare: 1.5 })).toThrowError(/in \[0, 1\]/);
     expect(app.params.transmuralShare).toBe(0.5);
+  });
+
+  it("a regional A^mc scales with the max-contraction slider and refuses to reach 1", async () => {
+    const mesh = cubeGrid(3, 10);
+    const amc = new Float64Array(mesh.n).map((_, i) => (mesh.positions[3 * i] > 5 ? 0.6 : 0.3));
+    const { meta, bin } = modelFiles(mesh, { vertex_max_contraction: [amc, [mesh.n]] });
+    const model = parseModel(meta, bin); // its A^mc: 0.3
+    expect(Array.from(model.vertexMaxContraction ?? [])).toEqual(Array.from(amc));
+    expect(vertexMaxContraction(model, 0.3)).toBe(model.vertexMaxContraction); // the model's own
+    expect(Array.from(vertexMaxContraction(model, 0.15) ?? [])).toEqual(Array.from(amc, (a) => a * 0.5));
+    expect(() => vertexMaxContraction(model, 0.5)).toThrowError(/largest regional A\^mc to 1.000/);
+    const height = async (regional: boolean, m: number) => {
+      const plain = modelFiles(mesh);
+      const app = new Controller(wasm, regional ? model : parseModel(plain.meta, plain.bin), new RecordingRenderer());
+      app.setParams({ maxContraction: m });
+      await app.advance(20);
+      const x = Array.from({ length: mesh.n }, (_, i) => app.vertex(i)[0]);
+      return Math.max(...x) - Math.min(...x); // the fibres run along x
+    };
+    // Half the cube at twice the A^mc shortens it more along its fibres than A^mc 0.3 alone.
+    expect(await height(true, 0.3)).toBeLessThan(await height(false, 0.3) - 0.05);
+    const { app } = controller();
+    expect(() => app.setParams({ maxContraction: 0.8 })).not.toThrowError(); // no regional values
   });
 });

@@ -337,6 +337,24 @@ pub unsafe extern "C" fn ck_heart_set_transmural_share(h: *mut Heart, share: f64
     })
 }
 
+/// A^mc per vertex (n numbers, each in [0, 1)) in place of the parameters' one, as a
+/// regional `[contraction]` gives it; a null pointer returns to the parameters' A^mc.
+///
+/// # Safety
+/// `h` must be a handle from `ck_heart_new` (others are refused); `values` must be null or
+/// point to n numbers, n the heart's vertex count.
+#[no_mangle]
+pub unsafe extern "C" fn ck_heart_set_vertex_max_contraction(h: *mut Heart, values: *const f64) -> i32 {
+    status("ck_heart_set_vertex_max_contraction", || {
+        let heart = heart(h)?;
+        if values.is_null() {
+            return heart.set_vertex_max_contraction(None);
+        }
+        let n = heart.n_vertices();
+        heart.set_vertex_max_contraction(Some(slice("values", values, n)?))
+    })
+}
+
 /// The transmural share β of a heart, NaN for a bad handle.
 ///
 /// # Safety

@@ -50,6 +50,9 @@ pub struct Heart {
     supports: Option<OwnedSupports>,
     /// The wall normals and transmural share as given, where the expansion is split.
     wall: Option<(Vec<Vec3>, f64)>,
+    /// A^mc per vertex where it is regional (replacing the parameters' one), their largest,
+    /// and the contraction handed to the core, c·A_v/max A (as `Simulation` does).
+    vertex_amc: Option<(Vec<f64>, f64, Vec<f64>)>,
     labels: Vec<u8>,
     delay: Vec<f64>,
     /// Curves by label; `DEFAULT_CURVE` holds the default (Fig. 5A until set).
@@ -129,6 +132,7 @@ impl Heart {
             solver,
             supports: None,
             wall: None,
+            vertex_amc: None,
             labels: input.labels.to_vec(),
             delay: input.delay.to_vec(),
             curves,
@@ -278,12 +282,51 @@ impl Heart {
         }
     }
 
+    /// A^mc per vertex, each in [0, 1), in place of the parameters' one (`None`: that one
+    /// again), as `cardiokin.simulation.Simulation`'s `vertex_max_contraction`.
+    pub fn set_vertex_max_contraction(&mut self, values: Option<&[f64]>) -> Result<(), String> {
+        let Some(values) = values else {
+            self.vertex_amc = None;
+            return Ok(());
+        };
+        let n = self.n_vertices();
+        if values.len() != n {
+            return Err(format!(
+                "vertex max contraction has {} entries, expected one per vertex ({n})",
+                values.len()
+            ));
+        }
+        if let Some(i) = values.iter().position(|a| !(0.0..1.0).contains(a)) {
+            return Err(format!(
+                "max contraction of vertex {i} must be in [0, 1), got {}",
+                values[i]
+            ));
+        }
+        let top = values.iter().copied().fold(0.0, f64::max);
+        self.vertex_amc = Some((values.to_vec(), top, vec![0.0; n]));
+        Ok(())
+    }
+
     /// One frame: t + dt, the contraction there, the core step (on error nothing changes).
     pub fn step(&mut self) -> Result<(), String> {
         let t = self.time + self.params.dt;
         let mut c = std::mem::take(&mut self.contraction);
         self.contraction_at(t, &mut c);
-        let result = self.solver.step(&c, &self.params).map_err(|e| e.to_string());
+        let result = match &mut self.vertex_amc {
+            None => self.solver.step(&c, &self.params),
+            // s = 1 − c·A^mc takes one A^mc: c·A_v/max A with max A as the core's.
+            Some((amc, top, scaled)) => {
+                for ((out, &ci), &a) in scaled.iter_mut().zip(&c).zip(amc.iter()) {
+                    *out = if *top == 0.0 { 0.0 } else { ci * (a / *top) };
+                }
+                let params = StepParams {
+                    max_contraction: *top,
+                    ..self.params.clone()
+                };
+                self.solver.step(scaled, &params)
+            }
+        }
+        .map_err(|e| e.to_string());
         self.contraction = c;
         result?;
         self.time = t;

@@ -398,6 +398,46 @@ fn a_split_expansion_changes_the_beat_survives_a_weight_switch_and_refuses_bad_n
 }
 
 #[test]
+fn a_vertex_max_contraction_replaces_the_parameters_one() {
+    let (scalar, uniform, regional) = (Cube::new(), Cube::new(), Cube::new());
+    unsafe {
+        for c in [&scalar, &uniform, &regional] {
+            assert_eq!(ck_heart_set_params(c.h, 0.3, 10, 0.25, 1.0, 1.0, 1), 0);
+        }
+        // The same A^mc everywhere, given per vertex: c·(0.3/0.3) = c, the same frames.
+        assert_eq!(
+            ck_heart_set_vertex_max_contraction(uniform.h, [0.3; 8].as_ptr()),
+            0,
+            "{}",
+            error()
+        );
+        let mut varied = [0.3; 8];
+        varied[4..].fill(0.6);
+        assert_eq!(ck_heart_set_vertex_max_contraction(regional.h, varied.as_ptr()), 0);
+        for c in [&scalar, &uniform, &regional] {
+            for _ in 0..2 {
+                assert_eq!(ck_heart_step(c.h), 0, "{}", error());
+            }
+        }
+        assert_eq!(scalar.positions(), uniform.positions());
+        assert_ne!(scalar.positions(), regional.positions());
+        assert_eq!(
+            scalar.contraction(),
+            regional.contraction(),
+            "the curve's c, not the scaled one"
+        );
+        varied[2] = 1.0;
+        assert_eq!(ck_heart_set_vertex_max_contraction(regional.h, varied.as_ptr()), 1);
+        assert!(
+            error().contains("max contraction of vertex 2 must be in [0, 1)"),
+            "{}",
+            error()
+        );
+        assert_eq!(ck_heart_set_vertex_max_contraction(regional.h, std::ptr::null()), 0);
+    }
+}
+
+#[test]
 fn the_checks_without_a_heart_agree_with_the_setters() {
     let c = Cube::new();
     let params = [

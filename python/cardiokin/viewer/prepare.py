@@ -66,7 +66,7 @@ def write_web_model(folder: str | Path, model: Model, timing: Timing,
 #: The web model's arrays with one row per vertex; NOT_VERTEX_INDEXED are per tet or per
 #: sliding vertex; every other array holds vertex indices.
 PER_VERTEX = ("positions", "masses", "fibers", "labels", "delay", "activation", "depth",
-              "wall_normal")
+              "wall_normal", "vertex_max_contraction")
 NOT_VERTEX_INDEXED = ("cell_labels", "sliding_stiffness")
 
 
@@ -108,11 +108,15 @@ def _core_arrays(model: Model, kwargs: Mapping[str, Any],
             raise InputError(f"{name} must hold {n} finite values (s), got shape {arr.shape}")
     depth = model.point_data.get("depth")
     depth = fallback_depth(model) if depth is None else np.asarray(depth, dtype=np.float64)
-    return {"positions": model.points, "tets": model.tets, "masses": model.masses,
-            "fibers": model.require_fibers(), "labels": model.labels.astype(np.uint8),
-            "cell_labels": cells.astype(np.uint8), "boundary": model.boundary_triangles(),
-            "delay": delay, "activation": act.astype(np.float32),
-            "depth": depth.astype(np.float32)}
+    arrays = {"positions": model.points, "tets": model.tets, "masses": model.masses,
+              "fibers": model.require_fibers(), "labels": model.labels.astype(np.uint8),
+              "cell_labels": cells.astype(np.uint8), "boundary": model.boundary_triangles(),
+              "delay": delay, "activation": act.astype(np.float32),
+              "depth": depth.astype(np.float32)}
+    if kwargs.get("vertex_max_contraction") is not None:  # a regional [contraction]
+        arrays["vertex_max_contraction"] = np.asarray(kwargs["vertex_max_contraction"],
+                                                      dtype=np.float64)
+    return arrays
 
 
 def _check_labels(name: str, labels: np.ndarray) -> None:

@@ -4,7 +4,9 @@
 
 import type { CurveSpec, HeartModel } from "../model/format";
 import type { CardiokinWasm } from "../wasm/heart";
-import { checkTransmuralShare, initialCurves, initialParams, PageHost, Params, Report, SolverHost } from "./solver";
+import {
+  checkTransmuralShare, initialCurves, initialParams, PageHost, Params, Report, SolverHost, vertexMaxContraction,
+} from "./solver";
 import { Clock, phaseOf } from "../logic/clock";
 import { VolumeTracker } from "../logic/volumes";
 import { applyInterp, clipTriangles, Interp, planeDistances, sliceTets } from "../logic/slice";
@@ -252,6 +254,7 @@ export class Controller {
     const next = { ...this.params, ...change };
     this.wasm.checkParams(next); // throws, naming the parameter, before anything changes
     checkTransmuralShare(this.model, next.transmuralShare);
+    vertexMaxContraction(this.model, next.maxContraction); // throws where a regional A^mc reaches 1
     this.solver.send({ kind: "params", params: next });
     this.params = next;
     this.clock.dt = next.dt;

@@ -20,6 +20,22 @@ export interface Params extends SolverParams {
 /** β = 0.5: the paper's even split, the only one a model without wall normals can take. */
 export const PAPER_TRANSMURAL_SHARE = 0.5;
 
+/** A^mc per vertex at the page's max contraction `m`: a regional model's values scaled by m
+ * over the model's own A^mc (exactly the model's where m is its own), or null. Throws where
+ * one would reach 1. */
+export function vertexMaxContraction(model: HeartModel, m: number): Float64Array | null {
+  const own = model.vertexMaxContraction;
+  const base = model.solver.maxContraction;
+  if (own === null || m === base) return own;
+  if (!(base > 0)) throw new Error("the model's regional max contraction cannot be scaled from an A^mc of 0");
+  const scaled = own.map((a) => a * (m / base));
+  const top = scaled.reduce((x, y) => Math.max(x, y), 0);
+  if (!(top < 1)) {
+    throw new Error(`max contraction ${m} takes the model's largest regional A^mc to ${top.toFixed(3)}; it must stay below 1`);
+  }
+  return scaled;
+}
+
 /** Refuses a transmural share outside [0, 1], or other than the paper's on a model without
  * wall normals, before anything changes. */
 export function checkTransmuralShare(model: HeartModel, share: number): void {
@@ -122,6 +138,9 @@ export class SolverCore {
         this.heart.setParams(c.params);
         if (c.params.anisotropic !== this.params.anisotropic) this.heart.setAnisotropic(c.params.anisotropic);
         if (c.params.transmuralShare !== this.params.transmuralShare) this.setShare(c.params.transmuralShare);
+        if (c.params.maxContraction !== this.params.maxContraction && this.model.vertexMaxContraction) {
+          this.heart.setVertexMaxContraction(vertexMaxContraction(this.model, c.params.maxContraction));
+        }
         this.params = c.params;
         return;
       case "curve":

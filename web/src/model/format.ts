@@ -67,6 +67,8 @@ export interface HeartModel {
   supports: Supports | null;
   /** Unit wall normals (3 per vertex) where the model has them (any split needs them), else null. */
   wallNormals: Float64Array | null;
+  /** A^mc per vertex where a regional [contraction] sets it (at solver.maxContraction), else null. */
+  vertexMaxContraction: Float64Array | null;
 }
 
 export class ModelError extends Error {}
@@ -242,6 +244,8 @@ export function parseModel(meta: unknown, bin: ArrayBuffer): HeartModel {
     },
     supports,
     wallNormals,
+    vertexMaxContraction: "vertex_max_contraction" in arrays
+      ? readArray(bin, arrays, "vertex_max_contraction", "float64", 1, n) as Float64Array : null,
   };
 }
 

@@ -3,8 +3,18 @@
 import type { ColourMode, Controller, Tool } from "../app/controller";
 import { CurveEditor } from "../logic/curveEditor";
 import { DEFAULT_CURVE_LABEL } from "../wasm/heart";
+import type { HeartModel } from "../model/format";
 import { button, el, section, select, slider } from "./dom";
 import { curveCoords, drawCurve, drawVolumes } from "./charts";
+
+/** The max-contraction slider's top: 0.9, or less where a regional A^mc (scaled with it)
+ * would reach 1 first. */
+function maxContractionLimit(model: HeartModel): number {
+  const own = model.vertexMaxContraction;
+  if (own === null || !(model.solver.maxContraction > 0)) return 0.9;
+  const top = own.reduce((x, y) => Math.max(x, y), 0);
+  return top > 0 ? Math.min(0.9, Math.floor((99 * model.solver.maxContraction) / top) / 100) : 0.9;
+}
 
 const CURVE_SAMPLES = 101;
 
@@ -35,7 +45,7 @@ export class Panel {
       el("h1", {}, "cardiokin ", el("small", {}, app.model.name)),
       section("Beat", el("div", { class: "row" }, this.playButton, this.timeSlider), speed),
       section("Heart",
-        slider("Max contraction", "max-contraction", 0, 0.9, 0.01, p.maxContraction,
+        slider("Max contraction", "max-contraction", 0, maxContractionLimit(app.model), 0.01, p.maxContraction,
           (v) => app.setParams({ maxContraction: v }), (v) => v.toFixed(2)),
         ...(app.model.wallNormals === null ? [] : [slider("Thickening share β", "transmural-share", 0, 1, 0.05,
           p.transmuralShare, (v) => app.setParams({ transmuralShare: v }), (v) => v.toFixed(2))]),

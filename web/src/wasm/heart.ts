@@ -26,6 +26,7 @@ interface Exports {
   ck_heart_region_rings(h: Ptr): number;
   ck_heart_set_transmural_share(h: Ptr, share: number, normals: Ptr): number;
   ck_heart_transmural_share(h: Ptr): number;
+  ck_heart_set_vertex_max_contraction(h: Ptr, values: Ptr): number;
   ck_heart_set_supports(h: Ptr, surface: Ptr, k: number, sliding: Ptr, ns: number, stiffness: Ptr,
                         anchored: Ptr, na: number, anchorStiffness: number, placing: Ptr, np: number): number;
   ck_heart_clear_supports(h: Ptr): number;
@@ -218,6 +219,7 @@ export class WasmHeart {
     if (this.handle === 0) throw new WasmError(`ck_heart_new: ${mod.lastError()}`);
     if (model.solver.regionRings !== 1) this.setRegionRings(model.solver.regionRings);
     if (model.wallNormals) this.setTransmuralShare(model.solver.transmuralShare, model.wallNormals);
+    if (model.vertexMaxContraction) this.setVertexMaxContraction(model.vertexMaxContraction);
     if (model.supports) this.setSupports(model.supports);
   }
 
@@ -235,6 +237,13 @@ export class WasmHeart {
     const status = this.mod.withArrays([normals],
       ([p]) => this.ex.ck_heart_set_transmural_share(this.handle, share, p));
     this.mod.check(status, "transmural share");
+  }
+
+  /** A^mc per vertex in place of the parameters' one (null: that one again). */
+  setVertexMaxContraction(values: Float64Array | null): void {
+    const status = values === null ? this.ex.ck_heart_set_vertex_max_contraction(this.handle, 0)
+      : this.mod.withArrays([values], ([p]) => this.ex.ck_heart_set_vertex_max_contraction(this.handle, p));
+    this.mod.check(status, "vertex max contraction");
   }
 
   transmuralShare(): number {
