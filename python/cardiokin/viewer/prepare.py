@@ -108,11 +108,11 @@ def _core_arrays(model: Model, kwargs: Mapping[str, Any],
             raise InputError(f"{name} must hold {n} finite values (s), got shape {arr.shape}")
     depth = model.point_data.get("depth")
     depth = fallback_depth(model) if depth is None else np.asarray(depth, dtype=np.float64)
-    arrays = {"positions": model.points, "tets": model.tets, "masses": model.masses,
-              "fibers": model.require_fibers(), "labels": model.labels.astype(np.uint8),
-              "cell_labels": cells.astype(np.uint8), "boundary": model.boundary_triangles(),
-              "delay": delay, "activation": act.astype(np.float32),
-              "depth": depth.astype(np.float32)}
+    arrays: dict[str, np.ndarray] = {
+        "positions": model.points, "tets": model.tets, "masses": model.masses,
+        "fibers": model.require_fibers(), "labels": model.labels.astype(np.uint8),
+        "cell_labels": cells.astype(np.uint8), "boundary": model.boundary_triangles(),
+        "delay": delay, "activation": act.astype(np.float32), "depth": depth.astype(np.float32)}
     if kwargs.get("vertex_max_contraction") is not None:  # a regional [contraction]
         arrays["vertex_max_contraction"] = np.asarray(kwargs["vertex_max_contraction"],
                                                       dtype=np.float64)
