@@ -184,22 +184,27 @@ def test_tissue_is_deterministic() -> None:
     assert np.array_equal(first, second)
 
 
-#: The issue's healthy-adult targets (docs/anatomy.md cites each) that the anatomical heart
-#: model A meets at its calibrated defaults (`ANATOMICAL_CALIBRATION`, chosen on model B, not
-#: on A), held by its pericardium and placed by its apex, last steady beat: (summary path,
-#: low, high); the bands are the targets themselves. Measured at A: LVEF 0.584, RVEF 0.619,
-#: LA 0.503, RA 0.408, GLS −23.6 %, GCS −27.8 %, twist 13.7°, apex 0.0 mm. Targets it misses
-#: (GRS +19.3 %, thickening 25.3 %, and the upper bounds of MAPSE, TAPSE and long-axis
-#: shortening below) are reported in docs/anatomy.md with the reason, not tested.
-HELD_TARGETS = [
+#: The issue's healthy-adult targets (docs/anatomy.md cites each) as (summary path, low,
+#: high); the bands are the targets themselves. These are checked on models A and B alike.
+BOTH_MODELS = [
     (("chambers", "LV", "ejection_fraction"), 0.55, 0.70),
     (("chambers", "RV", "ejection_fraction"), 0.45, 0.65),
     (("chambers", "LA", "ejection_fraction"), 0.30, 0.70),
     (("chambers", "RA", "ejection_fraction"), 0.30, 0.70),
     (("lv", "gls"), -0.24, -0.16),
-    (("lv", "gcs"), -0.32, -0.20),
     (("lv", "twist_deg"), 8.0, 20.0),
     (("lv", "apex_displacement_mm"), 0.0, 5.0),
+]
+
+#: What the anatomical heart model A meets at its calibrated defaults
+#: (`ANATOMICAL_CALIBRATION`, chosen on model B, not on A), held by its pericardium and
+#: placed by its apex, last steady beat. Measured at A: LVEF 0.584, RVEF 0.619, LA 0.503,
+#: RA 0.408, GLS −23.6 %, GCS −27.8 %, twist 13.7°, apex 0.0 mm. Targets it misses (GRS
+#: +19.3 %, thickening 25.3 %, and the upper bounds of MAPSE, TAPSE and long-axis shortening
+#: below) are reported in docs/anatomy.md with the reason, not tested.
+HELD_TARGETS = [
+    *BOTH_MODELS,
+    (("lv", "gcs"), -0.32, -0.20),
     # The base and the tricuspid annulus descend: the lower bounds. Model A's coarse mesh
     # shortens more than model B (MAPSE 21.4 vs 17.5 mm, TAPSE 26.6 vs 17.2 mm, long axis
     # 24.0 vs 19.9 %), so the upper bounds, which model B meets, are not checked here.
@@ -208,20 +213,13 @@ HELD_TARGETS = [
     (("lv", "long_axis_shortening"), 0.12, np.inf),
 ]
 
-
-#: The same targets on model B, the model they are set for and the one the calibrated
-#: defaults were searched on (so this guards the calibration; it is not a prediction).
-#: Measured: LVEF 0.658, RVEF 0.632, LA 0.434, RA 0.330, MAPSE 17.5 mm, TAPSE 17.2 mm, long
-#: axis 19.9 %, GLS −19.3 %, GRS +25.8 %, thickening 30.3 %, twist 16.6°, apex 0.0 mm. GCS
-#: (−33.0 % against −20 to −32 %) is missed and reported in docs/anatomy.md with the reason.
+#: The targets on model B, the model they are set for and the one the calibrated defaults
+#: were searched on (so this guards the calibration; it is not a prediction). Measured: LVEF
+#: 0.658, RVEF 0.632, LA 0.434, RA 0.330, MAPSE 17.5 mm, TAPSE 17.2 mm, long axis 19.9 %,
+#: GLS −19.3 %, GRS +25.8 %, thickening 30.3 %, twist 16.6°, apex 0.0 mm. GCS (−33.0 %
+#: against −20 to −32 %) is missed and reported in docs/anatomy.md with the reason.
 MODEL_B_TARGETS = [
-    (("chambers", "LV", "ejection_fraction"), 0.55, 0.70),
-    (("chambers", "RV", "ejection_fraction"), 0.45, 0.65),
-    (("chambers", "LA", "ejection_fraction"), 0.30, 0.70),
-    (("chambers", "RA", "ejection_fraction"), 0.30, 0.70),
-    (("lv", "gls"), -0.24, -0.16),
-    (("lv", "twist_deg"), 8.0, 20.0),
-    (("lv", "apex_displacement_mm"), 0.0, 5.0),
+    *BOTH_MODELS,
     (("lv", "mapse_mm"), 10.0, 18.0),
     (("rv", "tapse_mm"), 16.0, 26.0),
     (("lv", "long_axis_shortening"), 0.12, 0.22),
