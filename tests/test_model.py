@@ -250,7 +250,7 @@ def test_masses_wrong_length() -> None:
     raises(InputError, r"masses", r"\(12,\)", r"\(3,\)", masses=np.ones(3))
 
 
-@pytest.mark.parametrize("value", [0.0, -1.0, np.nan, np.inf])
+@pytest.mark.parametrize("value", [0.0, -1.0, np.nan, np.inf, 1e-310])  # 1e-310: subnormal
 def test_bad_mass_names_vertex(value: float) -> None:
     masses = np.ones(12)
     masses[10] = value
@@ -269,6 +269,14 @@ def test_density_beyond_the_float_range_is_refused() -> None:
 def test_density_whose_masses_overflow_is_refused() -> None:
     # Finite, but density times a tet's volume is not: the lumped masses would be infinite.
     raises(InputError, r"gives vertex \d+ an infinite mass", r"the masses overflow", density=1e308)
+
+
+@pytest.mark.parametrize("density", [5e-324, 1e-310])
+def test_density_whose_masses_underflow_is_refused(density: float) -> None:
+    # Positive, but density times a tet's volume rounds to 0 (a fuzz find: 5e-324, the
+    # smallest subnormal) or to a subnormal mass, whose weight sums overflow in the core
+    # (1e-310 made the first frame leave the finite range).
+    raises(InputError, r"gives vertex \d+ no mass", r"the masses underflow", density=density)
 
 
 @pytest.mark.parametrize("value", ["1e-3", None, True])

@@ -152,12 +152,18 @@ def _validate_density(density: Any) -> float:
     return value
 
 
+#: The smallest mass a vertex may have (g): the smallest normal float. A subnormal mass makes
+#: the core's weight sums overflow (1/Σw), and no heart is that light.
+MIN_MASS = float(np.finfo(np.float64).tiny)
+
+
 def _validate_masses(masses: Any, n: int) -> FloatArray:
     m = _float_array("masses", masses, (n,), f"(n_vertices,) = ({n},)")
-    bad = np.flatnonzero(~np.isfinite(m) | (m <= 0))
+    bad = np.flatnonzero(~np.isfinite(m) | ~(m >= MIN_MASS))
     if bad.size:
         raise InputError(f"masses: vertex {bad[0]} has mass {m[bad[0]]}; masses must be "
-                         f"positive and finite (g) ({bad.size} such vertices)")
+                         f"positive and finite (g), at least {MIN_MASS:.3g} (the smallest "
+                         f"normal float) ({bad.size} such vertices)")
     return m
 
 
@@ -252,6 +258,13 @@ def lumped_masses(points: FloatArray, tets: IntArray, density: float) -> FloatAr
     if bad.size:
         raise InputError(f"density {density} g/mm³ gives vertex {bad[0]} an infinite mass "
                          f"({bad.size} such vertices): the masses overflow")
+    in_a_tet = np.zeros(len(points), dtype=bool)
+    in_a_tet[tets.ravel()] = True
+    # A tet's volume is never 0 here, so a mass below MIN_MASS is an underflow.
+    light = np.flatnonzero(in_a_tet & ~(masses >= MIN_MASS))
+    if light.size:
+        raise InputError(f"density {density} g/mm³ gives vertex {light[0]} no mass "
+                         f"({light.size} such vertices): the masses underflow")
     return masses
 
 
