@@ -397,15 +397,20 @@ def split_expansion(solver: _core.Solver, model: Model, order: VertexOrder,
                     share: float) -> None:
     """Gives the core solver the transmural share β and, where β ≠ 1/2, the model's wall
     normals (InputError where it has none; ValueError where the core refuses them)."""
-    if share == PAPER_TRANSMURAL_SHARE:
-        return
+    if share != PAPER_TRANSMURAL_SHARE:
+        solver.set_transmural_share(share, order.to_internal(model_wall_normals(model, share)))
+
+
+def model_wall_normals(model: Model, share: float) -> FloatArray:
+    """The model's wall normals, which a transmural share `share` other than the paper's
+    needs (InputError where the model has none)."""
     normals = model.point_data.get(WALL_NORMAL)
     if normals is None:
-        raise InputError(f"transmural_share = {share} (not the paper's 0.5) needs the model's "
-                         f"wall normals, point_data[{WALL_NORMAL!r}]: "
-                         "cardiokin.fibers.rules.wall_normals(model) computes them from its "
-                         "endocardial and epicardial surfaces (scenarios add them)")
-    solver.set_transmural_share(share, order.to_internal(np.asarray(normals, dtype=float)))
+        raise InputError(f"transmural_share = {share} needs the model's wall normals, "
+                         f"point_data[{WALL_NORMAL!r}]: cardiokin.fibers.rules.wall_normals"
+                         "(model) computes them from its endocardial and epicardial surfaces "
+                         "(scenarios add them)")
+    return np.asarray(normals, dtype=np.float64)
 
 
 def hold(solver: _core.Solver, supports: Supports, order: VertexOrder) -> None:

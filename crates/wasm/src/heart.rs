@@ -43,6 +43,29 @@ impl OwnedSupports {
     }
 }
 
+/// A regional A^mc: `s = 1 − c·A^mc` takes one A^mc, so the core gets c·A_v/max A and max A
+/// (as `cardiokin.simulation.Simulation` does).
+struct VertexAmc {
+    values: Vec<f64>,
+    top: f64,
+    /// The contraction handed to the core (kept: a frame allocates nothing).
+    scaled: Vec<f64>,
+}
+
+impl VertexAmc {
+    /// The core's (c, A^mc) pair for the curves' contraction `c`.
+    fn scale(&mut self, c: &[f64]) -> (&[f64], f64) {
+        if self.top == 0.0 {
+            self.scaled.fill(0.0); // no vertex contracts
+        } else {
+            for ((out, &ci), &a) in self.scaled.iter_mut().zip(c).zip(&self.values) {
+                *out = ci * (a / self.top);
+            }
+        }
+        (&self.scaled, self.top)
+    }
+}
+
 pub struct Heart {
     rest: Rest,
     solver: Solver,
@@ -50,9 +73,8 @@ pub struct Heart {
     supports: Option<OwnedSupports>,
     /// The wall normals and transmural share as given, where the expansion is split.
     wall: Option<(Vec<Vec3>, f64)>,
-    /// A^mc per vertex where it is regional (replacing the parameters' one), their largest,
-    /// and the contraction handed to the core, c·A_v/max A (as `Simulation` does).
-    vertex_amc: Option<(Vec<f64>, f64, Vec<f64>)>,
+    /// A^mc per vertex where it is regional, replacing the parameters' one.
+    vertex_amc: Option<VertexAmc>,
     labels: Vec<u8>,
     delay: Vec<f64>,
     /// Curves by label; `DEFAULT_CURVE` holds the default (Fig. 5A until set).
@@ -303,7 +325,11 @@ impl Heart {
             ));
         }
         let top = values.iter().copied().fold(0.0, f64::max);
-        self.vertex_amc = Some((values.to_vec(), top, vec![0.0; n]));
+        self.vertex_amc = Some(VertexAmc {
+            values: values.to_vec(),
+            top,
+            scaled: vec![0.0; n],
+        });
         Ok(())
     }
 
@@ -314,13 +340,10 @@ impl Heart {
         self.contraction_at(t, &mut c);
         let result = match &mut self.vertex_amc {
             None => self.solver.step(&c, &self.params),
-            // s = 1 − c·A^mc takes one A^mc: c·A_v/max A with max A as the core's.
-            Some((amc, top, scaled)) => {
-                for ((out, &ci), &a) in scaled.iter_mut().zip(&c).zip(amc.iter()) {
-                    *out = if *top == 0.0 { 0.0 } else { ci * (a / *top) };
-                }
+            Some(regional) => {
+                let (scaled, top) = regional.scale(&c);
                 let params = StepParams {
-                    max_contraction: *top,
+                    max_contraction: top,
                     ..self.params.clone()
                 };
                 self.solver.step(scaled, &params)

@@ -30,7 +30,7 @@ from cardiokin.mesh import boundary_loops
 from cardiokin.model import Model
 from cardiokin.ordering import VertexOrder
 from cardiokin.params import PAPER_TRANSMURAL_SHARE, SolverParams
-from cardiokin.simulation import WALL_NORMAL
+from cardiokin.simulation import WALL_NORMAL, model_wall_normals
 from cardiokin.supports import Supports
 from cardiokin.timing import Timing
 
@@ -57,7 +57,7 @@ def write_web_model(folder: str | Path, model: Model, timing: Timing,
         arrays["lv_thickness_pairs"] = pairs
     solver = solver or SolverParams()
     if solver.transmural_share != PAPER_TRANSMURAL_SHARE or WALL_NORMAL in model.point_data:
-        arrays[WALL_NORMAL] = _wall_normals(model, solver.transmural_share)  # the page's β too
+        arrays[WALL_NORMAL] = model_wall_normals(model, solver.transmural_share)  # β's slider too
     order = VertexOrder.of_mesh(model.n_vertices, model.tets)
     return write_web_files(folder, model, in_order(arrays, order), chambers, timing, solver,
                            boundary)
@@ -83,16 +83,6 @@ def in_order(arrays: Mapping[str, np.ndarray], order: VertexOrder) -> dict[str, 
         else:
             raise AssertionError(f"web model array {name!r} is neither per vertex nor indices")
     return out
-
-
-def _wall_normals(model: Model, share: float) -> np.ndarray:
-    """The wall normals the page's core splits the expansion about (as `Simulation` reads
-    them)."""
-    normals = model.point_data.get(WALL_NORMAL)
-    if normals is None:
-        raise InputError(f"solver.transmural_share = {share} needs the model's wall normals, "
-                         f"point_data[{WALL_NORMAL!r}] (cardiokin.fibers.rules.wall_normals)")
-    return np.asarray(normals, dtype=np.float64)
 
 
 def _core_arrays(model: Model, kwargs: Mapping[str, Any],

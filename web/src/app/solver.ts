@@ -5,7 +5,7 @@
 // Both take the same commands and give the same reports, so the controller above them does
 // not know which runs, and the same frames give bit-identical positions in either.
 
-import type { CurveSpec, HeartModel } from "../model/format";
+import { PAPER_TRANSMURAL_SHARE, type CurveSpec, type HeartModel } from "../model/format";
 import { CardiokinWasm, DEFAULT_CURVE_LABEL, PreparedChamber, SolverParams, WasmHeart } from "../wasm/heart";
 import { pullForces } from "../logic/drag";
 import { bounds } from "../logic/mesh";
@@ -16,9 +16,6 @@ export interface Params extends SolverParams {
   /** β, the fibre's expansion's share across the wall (docs/algorithm.md, "Orthotropic split"). */
   transmuralShare: number;
 }
-
-/** β = 0.5: the paper's even split, the only one a model without wall normals can take. */
-export const PAPER_TRANSMURAL_SHARE = 0.5;
 
 /** A^mc per vertex at the page's max contraction `m`: a regional model's values scaled by m
  * over the model's own A^mc (exactly the model's where m is its own), or null. Throws where

@@ -15,6 +15,9 @@ export interface Chamber {
   openings: Uint32Array[];
 }
 
+/** β = 0.5: the paper's even split, the only one a model without wall normals can take. */
+export const PAPER_TRANSMURAL_SHARE = 0.5;
+
 export interface SolverDefaults {
   maxContraction: number;
   stiffnessIterations: number;
@@ -206,9 +209,10 @@ export function parseModel(meta: unknown, bin: ArrayBuffer): HeartModel {
       placing: "placing" in held ? indices("placing", 1) : new Uint32Array(0),
     };
   }
-  const share = solver.transmural_share === undefined ? 0.5 : num(solver, "transmural_share", "solver");
+  const share = solver.transmural_share === undefined ? PAPER_TRANSMURAL_SHARE
+    : num(solver, "transmural_share", "solver");
   // Optional, but needed by any split other than the paper's (then "missing" names it).
-  const wallNormals = !("wall_normal" in arrays) && share === 0.5 ? null
+  const wallNormals = !("wall_normal" in arrays) && share === PAPER_TRANSMURAL_SHARE ? null
     : readArray(bin, arrays, "wall_normal", "float64", 3, n) as Float64Array;
   return {
     name: String(m.name ?? "heart"),

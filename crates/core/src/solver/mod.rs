@@ -7,7 +7,7 @@ use crate::contraction::PAPER_TRANSMURAL_SHARE;
 use crate::error::{input, CoreError};
 #[cfg(test)]
 use crate::lanes::LANES;
-use crate::linalg::{add, is_finite3, norm, scale, sub, tet_volume, Vec3};
+use crate::linalg::{add, dot, is_finite3, norm, scale, sub, tet_volume, Vec3};
 #[cfg(test)]
 use crate::linalg::{mat_mul, mat_vec, Mat3};
 use crate::momentum::RigidFrame;
@@ -292,7 +292,7 @@ impl Solver {
         check_len("wall normals", normals.len(), self.n_vertices())?;
         let mut unit = Vec::with_capacity(normals.len());
         for (i, (&n, &d)) in normals.iter().zip(&self.setup.fibers).enumerate() {
-            let across = sub(n, scale(d, n[0] * d[0] + n[1] * d[1] + n[2] * d[2]));
+            let across = sub(n, scale(d, dot(n, d)));
             let (length, size) = (norm(across), norm(n));
             if !(is_finite3(n) && size > 0.0 && length > 1e-6 * size) {
                 return input(format!(
