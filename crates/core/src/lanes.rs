@@ -9,8 +9,8 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// Regions per group in f64 (at every level) and in f32 on the 128-bit baselines.
 pub const LANES: usize = 4;
-/// The widest group: f32 on AVX-512 (16 lanes of 32 bits).
-pub const MAX_LANES: usize = 16;
+/// The widest group: f32 on AVX2 and AVX-512 (8 lanes of 32 bits).
+pub const MAX_LANES: usize = 8;
 
 /// Scalar arithmetic that `f32`, `f64` and their lanes provide.
 pub trait Real:

@@ -1,17 +1,17 @@
 //! The float type of the shape-matching iterations (`Precision`) and the instruction-set level
 //! they are compiled for (`Isa`).
 //!
-//! The per-pair work of eq. 4–7 (moment gather, blend) stores and computes in the chosen
-//! precision. Everything else stays f64 in both: the state (positions, velocities), the
-//! per-region rotation (its Newton and adjugate thresholds are set for f64 round-off, and it
-//! costs per region, not per pair), and the sums over the whole mesh (rigid frame, volume),
-//! where f32 would lose digits.
+//! The M iterations (moment gather, rotation and fit, blend: eq. 3–7) store and compute in
+//! the chosen precision; the rotation's Newton and adjugate thresholds scale with its
+//! epsilon. Everything else stays f64 in both: the state (positions, velocities) and the
+//! sums over the whole mesh (rigid frame, volume), where f32 would lose digits.
 //!
 //! No level fuses multiply-adds (Rust never contracts `a * b + c`), so every level evaluates
 //! the same IEEE operations in the same order and gives bit-identical results; the wider
 //! levels only pack more of them per instruction.
 
 use crate::error::{input, CoreError};
+use crate::quad::{Quad, Quad32, Quad64};
 use crate::rotation::RotationFloat;
 use std::ops::AddAssign;
 
@@ -43,12 +43,15 @@ impl Precision {
 /// rotation come with `RotationFloat`).
 pub trait Float: RotationFloat + AddAssign {
     const PRECISION: Precision;
+    /// Four of this type in SIMD registers: the kernel's `Point`.
+    type Quad: Quad<Elem = Self>;
     /// The nearest value of this type.
     fn of(x: f64) -> Self;
 }
 
 impl Float for f64 {
     const PRECISION: Precision = Precision::F64;
+    type Quad = Quad64;
     #[inline(always)]
     fn of(x: f64) -> Self {
         x
@@ -57,23 +60,34 @@ impl Float for f64 {
 
 impl Float for f32 {
     const PRECISION: Precision = Precision::F32;
+    type Quad = Quad32;
     #[inline(always)]
     fn of(x: f64) -> Self {
         x as f32
     }
 }
 
-/// A vector of the kernel's float type.
-pub type Vec3F<F> = [F; 3];
+/// A point or vector of the kernel's float type: x, y, z and a zero, so that one point is one
+/// 128-bit (f32) or 256-bit (f64) load and its three coordinates take packed arithmetic.
+pub type Point<F> = <F as Float>::Quad;
 
 #[inline(always)]
-pub fn vec3_of<F: Float>(v: [f64; 3]) -> Vec3F<F> {
-    v.map(F::of)
+pub fn point_of<F: Float>(v: [f64; 3]) -> Point<F> {
+    Point::<F>::new([F::of(v[0]), F::of(v[1]), F::of(v[2]), F::default()])
+}
+
+/// (x, y, z, 1): a rest position in homogeneous coordinates, so that a moment's rows gather
+/// the weighted sum in their fourth entry and an affine map's rows (L_a, o_a) apply as one
+/// dot product.
+#[inline(always)]
+pub fn homogeneous<F: Float>(v: [f64; 3]) -> Point<F> {
+    Point::<F>::new([F::of(v[0]), F::of(v[1]), F::of(v[2]), F::of(1.0)])
 }
 
 #[inline(always)]
-pub fn vec3_to_f64<F: Float>(v: Vec3F<F>) -> [f64; 3] {
-    v.map(F::to_f64)
+pub fn point_to_f64<F: Float>(p: Point<F>) -> [f64; 3] {
+    let [x, y, z, _] = p.to_array();
+    [x.to_f64(), y.to_f64(), z.to_f64()]
 }
 
 /// The instruction-set level the kernel runs on: the target's baseline (SSE2 on x86-64, NEON
@@ -188,9 +202,10 @@ macro_rules! dispatch {
 }
 pub(crate) use dispatch;
 /// As `dispatch!`, for a `$body::<F, W>` generic over its lane width too: W regions per group,
-/// 4 in f64 and on the baseline, 8 in f32 on AVX2, 16 in f32 on AVX-512 (a lane's result does
-/// not depend on W, so every level still gives the same numbers). f64 at the AVX-512 level
-/// runs the AVX2 build.
+/// 4 in f64 and on the baseline, 8 in f32 on AVX2 (a lane's result does not depend on W, so
+/// every level still gives the same numbers). The AVX-512 level runs the AVX2 build of this
+/// loop in both precisions: on the CPU measured (AMD EPYC, Zen 4) its AVX-512 builds were
+/// slower, f32 16 wide by 8-10 % and f64 by 7-10 % a frame (docs/performance.md).
 macro_rules! dispatch_wide {
     ($(#[$doc:meta])* fn $name:ident => $body:ident ($($arg:ident: $ty:ty),* $(,)?)) => {
         $(#[$doc])*
@@ -203,19 +218,12 @@ macro_rules! dispatch_wide {
                 fn avx2<F: Float, const W: usize>($($arg: $ty),*) {
                     $body::<F, W>($($arg),*)
                 }
-                #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-                fn avx512<F: Float, const W: usize>($($arg: $ty),*) {
-                    $body::<F, W>($($arg),*)
-                }
                 let f32 = F::PRECISION == $crate::precision::Precision::F32;
-                // SAFETY: a solver holds a level only after `Isa::available` confirmed it.
+                // SAFETY: a solver holds a level only after `Isa::available` confirmed it, and
+                // AVX-512 implies AVX2 and FMA there.
                 match isa {
-                    Isa::Avx2 if f32 => return unsafe { avx2::<F, 8>($($arg),*) },
-                    Isa::Avx2 => return unsafe { avx2::<F, LANES>($($arg),*) },
-                    Isa::Avx512 if f32 => return unsafe { avx512::<F, 16>($($arg),*) },
-                    // f64 groups are four wide, which AVX2 holds whole; the AVX-512 build of
-                    // this loop ran 7-10 % slower (docs/performance.md), so f64 keeps AVX2's.
-                    Isa::Avx512 => return unsafe { avx2::<F, LANES>($($arg),*) },
+                    Isa::Avx2 | Isa::Avx512 if f32 => return unsafe { avx2::<F, 8>($($arg),*) },
+                    Isa::Avx2 | Isa::Avx512 => return unsafe { avx2::<F, LANES>($($arg),*) },
                     Isa::Baseline => {}
                 }
             }

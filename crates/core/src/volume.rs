@@ -3,7 +3,7 @@
 //! α that solves V(g + α u) = V0.
 
 use crate::linalg::{add, cross, dot, scale, tet_volume, Vec3};
-use crate::precision::{vec3_to_f64, Float, Vec3F};
+use crate::precision::{point_to_f64, Float, Point};
 
 /// The outward boundary triangles of a positively oriented tetrahedral mesh, and for every
 /// vertex the faces it lies on (CSR), for the gather of ∂V/∂y.
@@ -77,11 +77,11 @@ impl Boundary {
 
     /// Coefficients of the cubic V(g + α u) = a0 + a1 α + a2 α² + a3 α³, summed in face order.
     /// `u` in either precision (widened exactly).
-    pub fn volume_cubic<F: Float>(&self, g: &[Vec3], u: &[Vec3F<F>]) -> [f64; 4] {
+    pub fn volume_cubic<F: Float>(&self, g: &[Vec3], u: &[Point<F>]) -> [f64; 4] {
         let mut a = [0.0; 4];
         for f in &self.faces {
             let [p0, p1, p2] = f.map(|v| g[v as usize]);
-            let [u0, u1, u2] = f.map(|v| vec3_to_f64(u[v as usize]));
+            let [u0, u1, u2] = f.map(|v| point_to_f64::<F>(u[v as usize]));
             a[0] += dot(p0, cross(p1, p2));
             a[1] += dot(u0, cross(p1, p2)) + dot(p0, cross(u1, p2)) + dot(p0, cross(p1, u2));
             a[2] += dot(p0, cross(u1, u2)) + dot(u0, cross(p1, u2)) + dot(u0, cross(u1, p2));
@@ -123,6 +123,7 @@ pub fn correction_step(cubic: [f64; 4], target: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::precision::point_of;
 
     fn cube() -> (Vec<Vec3>, Vec<[u32; 4]>) {
         let p: Vec<Vec3> = (0..8)
@@ -149,8 +150,8 @@ mod tests {
         let (p, tets) = cube();
         let b = Boundary::from_tets(8, &tets);
         assert_eq!(b.faces.len(), 12);
-        let zero = vec![[0.0; 3]; 8];
-        let cubic = b.volume_cubic(&p, &zero);
+        let zero = vec![point_of::<f64>([0.0; 3]); 8];
+        let cubic = b.volume_cubic::<f64>(&p, &zero);
         assert!((cubic[0] - 1.0).abs() < 1e-14);
         assert!((tissue_volume(&p, &tets) - 1.0).abs() < 1e-14);
     }
@@ -161,7 +162,8 @@ mod tests {
         let b = Boundary::from_tets(8, &tets);
         let squeezed: Vec<Vec3> = p.iter().map(|x| [x[0] * 0.8, x[1], x[2]]).collect();
         let u: Vec<Vec3> = (0..8).map(|i| b.volume_gradient(i, &squeezed)).collect();
-        let alpha = correction_step(b.volume_cubic(&squeezed, &u), 1.0);
+        let gradient: Vec<Point<f64>> = u.iter().map(|&d| point_of::<f64>(d)).collect();
+        let alpha = correction_step(b.volume_cubic::<f64>(&squeezed, &gradient), 1.0);
         let moved: Vec<Vec3> = squeezed
             .iter()
             .zip(&u)

@@ -1,9 +1,10 @@
 //! The M shape-matching iterations of a frame (eq. 3–7), generic over the float type `F` of
 //! their storage and per-pair arithmetic (docs/decisions.md, "f32 path"), and compiled once
-//! per instruction-set level (`Isa`). The rotation and the fit of each region run in f64
-//! lanes in both precisions; f64 instantiates exactly the previous f64 code.
+//! per instruction-set level (`Isa`). A region's gather and a vertex's blend work on whole
+//! points (`Point`, four entries in SIMD registers); the rotations and fits of a group of
+//! regions run in lanes, one region per lane.
 
-use super::groups::RegionGroups;
+use super::gather::region_moments;
 use super::{blend_weights, rest_centres, Setup};
 use crate::contraction::{fiber_scaling, orthotropic_scalings};
 use crate::lanes::{Lanes, Real};
@@ -11,17 +12,18 @@ use crate::lanes::{Lanes, Real};
 use crate::linalg::Mat3;
 use crate::linalg::Vec3;
 use crate::parallel::Pool;
-use crate::precision::{dispatch, dispatch_wide, vec3_of, vec3_to_f64, Float, Isa, Vec3F};
+use crate::precision::{dispatch, dispatch_wide, homogeneous, point_of, point_to_f64, Float, Isa, Point};
+use crate::quad::Quad;
 use crate::regions::Regions;
 use crate::rotation::nearest_rotations_lanes;
 
 /// The result of one region's shape matching as an affine map of the rest positions:
-/// g_i^r = R T (x0_i − c0_r) + c_r = L x0_i + o (eq. 6), flat so that the blend accumulates it
-/// with packed arithmetic.
+/// g_i^r = R T (x0_i − c0_r) + c_r = L x0_i + o (eq. 6), in rows of four so that the blend
+/// accumulates it with packed arithmetic.
 #[derive(Clone, Copy)]
-pub(super) struct RegionFit<F> {
-    /// L row-major (entries 0..9), then o (9..12).
-    pub(super) map: [F; 12],
+pub(super) struct RegionFit<F: Float> {
+    /// Row a: L_a0, L_a1, L_a2, o_a.
+    pub(super) rows: [Point<F>; 3],
     /// Top eigenvalue of the normalised Horn matrix, the warm start of the next fit.
     pub(super) eigenvalue: F,
 }
@@ -35,52 +37,50 @@ impl<F: Float> RegionFit<F> {
         l: usize,
         eigenvalue: F,
     ) -> Self {
-        let mut map = [F::default(); 12];
-        for a in 0..3 {
-            for b in 0..3 {
-                map[3 * a + b] = linear[a][b].0[l];
-            }
-            map[9 + a] = offset[a].0[l];
+        let mut rows = [Point::<F>::splat(F::default()); 3];
+        for (a, row) in rows.iter_mut().enumerate() {
+            *row = Point::<F>::new([linear[a][0].0[l], linear[a][1].0[l], linear[a][2].0[l], offset[a].0[l]]);
         }
-        RegionFit { map, eigenvalue }
+        RegionFit { rows, eigenvalue }
     }
 
     #[cfg(test)]
     pub(super) fn new(linear: &Mat3, offset: Vec3, eigenvalue: F) -> Self {
-        let mut map = [F::default(); 12];
-        for a in 0..3 {
-            for b in 0..3 {
-                map[3 * a + b] = F::of(linear[a][b]);
-            }
-            map[9 + a] = F::of(offset[a]);
-        }
-        RegionFit { map, eigenvalue }
+        let rows = std::array::from_fn(|a| {
+            Point::<F>::new([
+                F::of(linear[a][0]),
+                F::of(linear[a][1]),
+                F::of(linear[a][2]),
+                F::of(offset[a]),
+            ])
+        });
+        RegionFit { rows, eigenvalue }
     }
 
     #[cfg(test)]
     pub(super) fn linear(&self) -> Mat3 {
-        std::array::from_fn(|a| std::array::from_fn(|b| self.map[3 * a + b].to_f64()))
+        std::array::from_fn(|a| std::array::from_fn(|b| self.rows[a].to_array()[b].to_f64()))
     }
 }
 
 impl<F: Float> Default for RegionFit<F> {
     fn default() -> Self {
         RegionFit {
-            map: [F::default(); 12],
+            rows: [Point::<F>::splat(F::default()); 3],
             eigenvalue: F::splat(f64::NAN),
         }
     }
 }
 
 /// What the iterations read and write, in `F`.
-pub(super) struct Kernel<F> {
-    /// x0 and c0_r = Σ w x0 / Σ w.
-    pub(super) rest: Vec<Vec3F<F>>,
-    pub(super) rest_centre: Vec<Vec3F<F>>,
+pub(super) struct Kernel<F: Float> {
+    /// x0, homogeneous (fourth entry 1), and c0_r = Σ w x0 / Σ w (fourth entry 0).
+    pub(super) rest: Vec<Point<F>>,
+    pub(super) rest_centre: Vec<Point<F>>,
+    /// w_i^r per (region r, member i), CSR order of the regions.
+    pub(super) weights: Vec<F>,
     /// w_i^r / Σ_r w_i^r per (vertex i, region r ∈ N_i), CSR order of N_i.
     pub(super) blend: Vec<F>,
-    /// The regions and weights again, lane-major for the moment gather.
-    pub(super) groups: RegionGroups<F>,
     pub(super) fits: Vec<RegionFit<F>>,
     /// 1 / Σ_i w_i^r per region.
     inv_weight_sum: Vec<F>,
@@ -89,8 +89,8 @@ pub(super) struct Kernel<F> {
     pub(super) scalings: Vec<[F; 3]>,
     /// The shape y the next matching reads, and the blended goals it produces; after the
     /// iterations `goal` is free, the scratch of the steps that follow them.
-    pub(super) shape: Vec<Vec3F<F>>,
-    pub(super) goal: Vec<Vec3F<F>>,
+    pub(super) shape: Vec<Point<F>>,
+    pub(super) goal: Vec<Point<F>>,
 }
 
 impl<F: Float> Kernel<F> {
@@ -104,25 +104,25 @@ impl<F: Float> Kernel<F> {
         let n = setup.rest.len();
         let (inv_weight_sum, rest_centre) = rest_centres(&setup.regions, weights, &setup.rest);
         Kernel {
-            rest: setup.rest.iter().map(|&x| vec3_of(x)).collect(),
-            rest_centre: rest_centre.into_iter().map(vec3_of).collect(),
+            rest: setup.rest.iter().map(|&x| homogeneous::<F>(x)).collect(),
+            rest_centre: rest_centre.into_iter().map(point_of::<F>).collect(),
+            weights: weights.iter().map(|&w| F::of(w)).collect(),
             blend: blend_weights(&setup.regions, weights).into_iter().map(F::of).collect(),
-            groups: RegionGroups::new(&setup.regions, weights),
             fits: vec![RegionFit::default(); n],
             inv_weight_sum: inv_weight_sum.into_iter().map(F::of).collect(),
             scalings: vec![[F::of(0.0), F::of(1.0), F::of(0.0)]; n],
-            shape: vec![[F::default(); 3]; n],
-            goal: vec![[F::default(); 3]; n],
+            shape: vec![Point::<F>::splat(F::default()); n],
+            goal: vec![Point::<F>::splat(F::default()); n],
         }
     }
 
     pub(super) fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         let n = self.rest.len();
-        // rest, rest centres, shape, goal; fits; inverse weight sums and scalings.
-        n * (4 * size_of::<Vec3F<F>>() + size_of::<RegionFit<F>>() + size_of::<[F; 4]>())
-            + self.blend.len() * size_of::<F>()
-            + self.groups.memory_bytes()
+        // rest, rest centres, shape, goal; fits; inverse weight sums and scalings; the region
+        // and blend weights.
+        n * (4 * size_of::<Point<F>>() + size_of::<RegionFit<F>>() + size_of::<[F; 4]>())
+            + (self.weights.len() + self.blend.len()) * size_of::<F>()
     }
 
     /// `iterations` matchings and blends from `positions`; the goal g^M is written to `out`.
@@ -135,7 +135,7 @@ impl<F: Float> Kernel<F> {
         out: &mut [Vec3],
     ) {
         for (y, &x) in self.shape.iter_mut().zip(positions) {
-            *y = vec3_of(x);
+            *y = point_of::<F>(x);
         }
         for _ in 0..iterations {
             self.match_regions(setup, pool, isa);
@@ -143,12 +143,12 @@ impl<F: Float> Kernel<F> {
             std::mem::swap(&mut self.shape, &mut self.goal);
         }
         for (g, &y) in out.iter_mut().zip(&self.shape) {
-            *g = vec3_to_f64(y);
+            *g = point_to_f64::<F>(y);
         }
     }
 
     /// The buffer the iterations leave free until the next frame, for the steps after them.
-    pub(super) fn scratch(&mut self) -> &mut [Vec3F<F>] {
+    pub(super) fn scratch(&mut self) -> &mut [Point<F>] {
         &mut self.goal
     }
 
@@ -168,16 +168,17 @@ impl<F: Float> Kernel<F> {
         }
     }
 
-    /// Eq. 3–6 for every region, from the current `shape`, four regions (one group) at a time.
+    /// Eq. 3–6 for every region, from the current `shape`, one group of regions at a time.
     fn match_regions(&mut self, setup: &Setup, pool: &Pool, isa: Isa) {
         let this = KernelView {
             fibers: &setup.fibers,
             normals: setup.wall.as_ref().map(|w| w.normals.as_slice()),
+            regions: &setup.regions,
+            weights: &self.weights,
             rest: &self.rest,
             rest_centre: &self.rest_centre,
             inv_weight_sum: &self.inv_weight_sum,
             scalings: &self.scalings,
-            groups: &self.groups,
             shape: &self.shape,
         };
         // CHUNK is a multiple of MAX_LANES, so every chunk starts at a group boundary.
@@ -196,39 +197,40 @@ impl<F: Float> Kernel<F> {
 }
 
 /// The parts of a kernel one matching pass reads.
-struct KernelView<'a, F> {
+struct KernelView<'a, F: Float> {
     fibers: &'a [Vec3],
     /// Wall normals ⊥ fibres, where the expansion is split (docs/algorithm.md).
     normals: Option<&'a [Vec3]>,
-    rest: &'a [Vec3F<F>],
-    rest_centre: &'a [Vec3F<F>],
+    regions: &'a Regions,
+    weights: &'a [F],
+    rest: &'a [Point<F>],
+    rest_centre: &'a [Point<F>],
     inv_weight_sum: &'a [F],
     scalings: &'a [[F; 3]],
-    groups: &'a RegionGroups<F>,
-    shape: &'a [Vec3F<F>],
+    shape: &'a [Point<F>],
 }
 
-impl<F> Clone for KernelView<'_, F> {
+impl<F: Float> Clone for KernelView<'_, F> {
     fn clone(&self) -> Self {
         *self
     }
 }
-impl<F> Copy for KernelView<'_, F> {}
+impl<F: Float> Copy for KernelView<'_, F> {}
 
 /// The parts of a kernel one blend pass reads.
-struct BlendView<'a, F> {
+struct BlendView<'a, F: Float> {
     regions: &'a Regions,
     fits: &'a [RegionFit<F>],
     blend: &'a [F],
-    rest: &'a [Vec3F<F>],
+    rest: &'a [Point<F>],
 }
 
-impl<F> Clone for BlendView<'_, F> {
+impl<F: Float> Clone for BlendView<'_, F> {
     fn clone(&self) -> Self {
         *self
     }
 }
-impl<F> Copy for BlendView<'_, F> {}
+impl<F: Float> Copy for BlendView<'_, F> {}
 
 dispatch_wide! {
     /// `match_chunk_body` at the level `isa`, in groups of that level's width.
@@ -237,22 +239,41 @@ dispatch_wide! {
 
 dispatch! {
     /// `blend_chunk_body` at the level `isa`.
-    fn blend_chunk => blend_chunk_body(k: BlendView<'_, F>, first: usize, out: &mut [Vec3F<F>])
+    fn blend_chunk => blend_chunk_body(k: BlendView<'_, F>, first: usize, out: &mut [Point<F>])
 }
 
 /// The fits of the regions `first..first + out.len()` (whole groups of W regions), in `F`.
 #[inline(always)]
 fn match_chunk_body<F: Float, const W: usize>(k: KernelView<'_, F>, first: usize, out: &mut [RegionFit<F>]) {
     let splat = Lanes::<F, W>::splat;
+    let last = k.shape.len() - 1;
     // Plain loops throughout: `from_fn` and `map` here were left as out-of-line calls.
     for (j, group) in out.chunks_mut(W).enumerate() {
-        let g = first / W + j;
-        let (mut anchor, mut c0) = ([[F::default(); 3]; W], [[F::default(); 3]; W]);
+        let (mut anchor, mut c0) = ([splat(0.0); 3], [splat(0.0); 3]);
+        let (mut sum, mut m) = ([splat(0.0); 3], [[splat(0.0); 3]; 3]);
         let (mut fibers, mut normals, mut scalings) = ([[0.0; 3]; W], [[0.0; 3]; W], [[F::default(); 3]; W]);
         let (mut guesses, mut inv_weight_sum) = ([F::splat(f64::NAN); W], splat(0.0));
         for l in 0..W {
-            let r = k.groups.region::<W>(g, l);
-            (anchor[l], c0[l]) = (k.shape[r], k.rest_centre[r]);
+            // Lanes past the last region repeat it; their results are discarded.
+            let r = (first + j * W + l).min(last);
+            let range = k.regions.range(r);
+            let (y, x0) = (k.shape[r], k.rest_centre[r]);
+            let rows = region_moments(
+                &k.regions.members[range.clone()],
+                &k.weights[range],
+                k.shape,
+                k.rest,
+                y,
+                x0,
+            );
+            let (y, x0) = (y.to_array(), x0.to_array());
+            for a in 0..3 {
+                let row = rows[a].to_array();
+                (anchor[a].0[l], c0[a].0[l], sum[a].0[l]) = (y[a], x0[a], row[3]);
+                for b in 0..3 {
+                    m[a][b].0[l] = row[b];
+                }
+            }
             (fibers[l], scalings[l]) = (k.fibers[r], k.scalings[r]);
             if let Some(n) = k.normals {
                 normals[l] = n[r];
@@ -262,23 +283,15 @@ fn match_chunk_body<F: Float, const W: usize>(k: KernelView<'_, F>, first: usize
                 guesses[l] = fit.eigenvalue;
             }
         }
-        let sums = k.groups.moments(g, k.shape, k.rest, &anchor, &c0);
         let t = tensor_lanes::<F, W>(fibers, k.normals.map(|_| normals), scalings);
-        let moment = lanes_mat_mul(&sums.m, &t);
+        let moment = lanes_mat_mul(&m, &t);
         let (rotations, eigenvalues) = nearest_rotations_lanes(&moment, guesses);
         // g_i^r = L x0_i + o with L = R T, o = c − L c0 (eq. 6), in `region_fit`'s order.
         let linear = lanes_mat_mul(&rotations, &t);
         let mut offset = [splat(0.0); 3];
         for a in 0..3 {
-            let (mut y, mut c) = (splat(0.0), [splat(0.0); 3]);
-            for l in 0..W {
-                y.0[l] = anchor[l][a];
-                for b in 0..3 {
-                    c[b].0[l] = c0[l][b];
-                }
-            }
-            let centre = y + sums.sum[a] * inv_weight_sum;
-            offset[a] = centre - (linear[a][0] * c[0] + linear[a][1] * c[1] + linear[a][2] * c[2]);
+            let centre = anchor[a] + sum[a] * inv_weight_sum;
+            offset[a] = centre - (linear[a][0] * c0[0] + linear[a][1] * c0[1] + linear[a][2] * c0[2]);
         }
         for (l, fit) in group.iter_mut().enumerate() {
             *fit = RegionFit::of_lane(&linear, &offset, l, eigenvalues[l]);
@@ -288,21 +301,28 @@ fn match_chunk_body<F: Float, const W: usize>(k: KernelView<'_, F>, first: usize
 
 /// Eq. 7 for the vertices `first..first + out.len()`: every vertex gathers the goals of the
 /// regions containing it. Σ_r b_r (L_r x0 + o_r) is taken as (Σ_r b_r L_r) x0 + Σ_r b_r o_r:
-/// twelve packed multiply-adds per region instead of a matrix-vector product each.
+/// three packed multiply-adds of rows (L_a, o_a) per region instead of a matrix-vector
+/// product each.
 #[inline(always)]
-fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Vec3F<F>]) {
+fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Point<F>]) {
     for (j, g) in out.iter_mut().enumerate() {
         let i = first + j;
         let range = k.regions.range(i);
-        let mut acc = [F::default(); 12];
+        let mut acc = [Point::<F>::splat(F::default()); 3];
         for (&r, &b) in k.regions.members[range.clone()].iter().zip(&k.blend[range]) {
-            let map = &k.fits[r as usize].map;
-            for (x, &m) in acc.iter_mut().zip(map) {
-                *x += b * m;
+            let rows = &k.fits[r as usize].rows;
+            for (x, &row) in acc.iter_mut().zip(rows) {
+                *x = *x + Point::<F>::splat(b) * row;
             }
         }
-        let x0 = k.rest[i];
-        *g = std::array::from_fn(|a| acc[3 * a] * x0[0] + acc[3 * a + 1] * x0[1] + acc[3 * a + 2] * x0[2] + acc[9 + a]);
+        // (L_a, o_a) · (x0, 1), the rest position being homogeneous.
+        let x0 = k.rest[i].to_array();
+        let mut goal = [F::default(); 4];
+        for (a, row) in acc.iter().enumerate() {
+            let [l0, l1, l2, o] = row.to_array();
+            goal[a] = l0 * x0[0] + l1 * x0[1] + l2 * x0[2] + o * x0[3];
+        }
+        *g = Point::<F>::new(goal);
     }
 }
 

@@ -12,7 +12,7 @@ use crate::linalg::{add, dot, is_finite3, norm, scale, sub, tet_volume, Vec3};
 use crate::linalg::{mat_mul, mat_vec, Mat3};
 use crate::momentum::RigidFrame;
 use crate::parallel::Pool;
-use crate::precision::{vec3_of, vec3_to_f64, Float, Isa, Precision, Vec3F};
+use crate::precision::{point_of, point_to_f64, Float, Isa, Point, Precision};
 use crate::regions::Regions;
 #[cfg(test)]
 use crate::rotation::nearest_rotation_warm;
@@ -20,7 +20,7 @@ use crate::supports::{SupportReport, SupportSpec, Supports};
 use crate::volume::{correction_step, tissue_volume, Boundary};
 use crate::weights::{region_weights, WeightModel};
 
-mod groups;
+mod gather;
 mod kernel;
 use kernel::Kernel;
 #[cfg(test)]
@@ -429,8 +429,8 @@ impl Solver {
                 pool: &self.pool,
             };
             match &mut self.kernel {
-                Kernels::F32(k) => correction.apply(&mut self.shape, k.scratch()),
-                Kernels::F64(k) => correction.apply(&mut self.shape, k.scratch()),
+                Kernels::F32(k) => correction.apply::<f32>(&mut self.shape, k.scratch()),
+                Kernels::F64(k) => correction.apply::<f64>(&mut self.shape, k.scratch()),
             }
         }
         self.integrate(params)
@@ -509,29 +509,29 @@ impl VolumeCorrection<'_> {
     /// axes and supported vertices are left where the goal has them. `u` is the kernel's free
     /// buffer, in its precision: in f64 exactly the gradient, in f32 the gradient rounded, for
     /// which α then restores V0 as exactly.
-    fn apply<F: Float>(&self, shape: &mut [Vec3], u: &mut [Vec3F<F>]) {
+    fn apply<F: Float>(&self, shape: &mut [Vec3], u: &mut [Point<F>]) {
         let b = &self.setup.boundary;
         let y: &[Vec3] = shape;
         self.pool.for_chunks(u, |first, out| {
             for (k, g) in out.iter_mut().enumerate() {
-                *g = vec3_of(b.volume_gradient(first + k, y));
+                *g = point_of::<F>(b.volume_gradient(first + k, y));
             }
         });
         let (x, masses) = (self.positions, &self.setup.masses);
-        let motion = self.frame.rigid_part(x, masses, |i| vec3_to_f64(u[i]));
+        let motion = self.frame.rigid_part(x, masses, |i| point_to_f64::<F>(u[i]));
         for (i, (g, &fixed)) in u.iter_mut().zip(self.fixed).enumerate() {
-            let mut free = sub(vec3_to_f64(*g), self.frame.rigid_velocity(x[i], motion));
+            let mut free = sub(point_to_f64::<F>(*g), self.frame.rigid_velocity(x[i], motion));
             let held = self.supports.is_some_and(|s| s.is_held(i));
             for (a, c) in free.iter_mut().enumerate() {
                 if held || fixed & (1 << a) != 0 {
                     *c = 0.0;
                 }
             }
-            *g = vec3_of(free);
+            *g = point_of::<F>(free);
         }
-        let alpha = correction_step(b.volume_cubic(shape, u), self.setup.rest_volume);
+        let alpha = correction_step(b.volume_cubic::<F>(shape, u), self.setup.rest_volume);
         for (y, g) in shape.iter_mut().zip(u.iter()) {
-            *y = add(*y, scale(vec3_to_f64(*g), alpha));
+            *y = add(*y, scale(point_to_f64::<F>(*g), alpha));
         }
     }
 }

@@ -337,11 +337,13 @@ fn lane_groups_match_the_one_region_reference_bit_for_bit() {
         for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
             // Cold starts, as the reference's.
             k.fits.fill(RegionFit::default());
-            k.shape.copy_from_slice(&twisted);
+            for (y, &x) in k.shape.iter_mut().zip(&twisted) {
+                *y = point_of::<f64>(x);
+            }
             k.match_regions_at(&s.setup, isa);
             for r in 0..n {
                 let reference = match_region(&s.setup, &twisted, &tensor(r), r, f64::NAN);
-                assert_eq!(k.fits[r].map, reference.map, "region {r}, {isa:?}, β = {share}");
+                assert_eq!(k.fits[r].rows, reference.rows, "region {r}, {isa:?}, β = {share}");
             }
         }
     }
