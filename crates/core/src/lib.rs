@@ -15,7 +15,7 @@ pub mod linalg;
 mod momentum;
 mod parallel;
 pub mod precision;
-pub mod quad;
+mod quad;
 pub mod regions;
 pub mod reorder;
 pub mod rotation;

@@ -11,6 +11,8 @@
 //! levels only pack more of them per instruction.
 
 use crate::error::{input, CoreError};
+#[cfg(target_arch = "x86_64")]
+use crate::quad::Avx64;
 use crate::quad::{Quad, Quad32, Quad64};
 use crate::rotation::RotationFloat;
 use std::ops::AddAssign;
@@ -43,8 +45,12 @@ impl Precision {
 /// rotation come with `RotationFloat`).
 pub trait Float: RotationFloat + AddAssign {
     const PRECISION: Precision;
-    /// Four of this type in SIMD registers: the kernel's `Point`.
+    /// Four of this type in SIMD registers: the kernel's `Point`, and what its baseline build
+    /// computes in.
     type Quad: Quad<Elem = Self>;
+    /// What the AVX2 builds compute in: a wider register where there is one (f64), loaded
+    /// from and stored to `Quad`.
+    type Wide: Quad<Elem = Self> + From<Self::Quad> + Into<Self::Quad>;
     /// The nearest value of this type.
     fn of(x: f64) -> Self;
 }
@@ -52,6 +58,10 @@ pub trait Float: RotationFloat + AddAssign {
 impl Float for f64 {
     const PRECISION: Precision = Precision::F64;
     type Quad = Quad64;
+    #[cfg(target_arch = "x86_64")]
+    type Wide = Avx64;
+    #[cfg(not(target_arch = "x86_64"))]
+    type Wide = Quad64;
     #[inline(always)]
     fn of(x: f64) -> Self {
         x
@@ -61,6 +71,7 @@ impl Float for f64 {
 impl Float for f32 {
     const PRECISION: Precision = Precision::F32;
     type Quad = Quad32;
+    type Wide = Quad32;
     #[inline(always)]
     fn of(x: f64) -> Self {
         x as f32
@@ -172,7 +183,8 @@ const BASELINE_NAME: &str = "simd128";
 const BASELINE_NAME: &str = "scalar";
 
 /// Defines `$name::<F>(isa, args…)`, which runs the `#[inline(always)]` function `$body` compiled
-/// for the level `isa` (the same generic code, built once per level).
+/// for the level `isa` (the same generic code, built once per level), computing its points in
+/// `F::Quad` on the baseline and in `F::Wide` on the AVX levels.
 macro_rules! dispatch {
     ($(#[$doc:meta])* fn $name:ident => $body:ident ($($arg:ident: $ty:ty),* $(,)?)) => {
         $(#[$doc])*
@@ -182,11 +194,11 @@ macro_rules! dispatch {
             {
                 #[target_feature(enable = "avx2,fma")]
                 fn avx2<F: Float>($($arg: $ty),*) {
-                    $body::<F>($($arg),*)
+                    $body::<F, F::Wide>($($arg),*)
                 }
                 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
                 fn avx512<F: Float>($($arg: $ty),*) {
-                    $body::<F>($($arg),*)
+                    $body::<F, F::Wide>($($arg),*)
                 }
                 match isa {
                     // SAFETY: a solver holds a level only after `Isa::available` confirmed it.
@@ -196,12 +208,12 @@ macro_rules! dispatch {
                 }
             }
             let _ = isa;
-            $body::<F>($($arg),*)
+            $body::<F, F::Quad>($($arg),*)
         }
     };
 }
 pub(crate) use dispatch;
-/// As `dispatch!`, for a `$body::<F, W>` generic over its lane width too: W regions per group,
+/// As `dispatch!`, for a `$body::<F, W, Q>` generic over its lane width too: W regions per group,
 /// 4 in f64 and on the baseline, 8 in f32 on AVX2 (a lane's result does not depend on W, so
 /// every level still gives the same numbers). The AVX-512 level runs the AVX2 build of this
 /// loop in both precisions: on the CPU measured (AMD EPYC, Zen 4) its AVX-512 builds were
@@ -216,7 +228,7 @@ macro_rules! dispatch_wide {
             {
                 #[target_feature(enable = "avx2,fma")]
                 fn avx2<F: Float, const W: usize>($($arg: $ty),*) {
-                    $body::<F, W>($($arg),*)
+                    $body::<F, W, F::Wide>($($arg),*)
                 }
                 let f32 = F::PRECISION == $crate::precision::Precision::F32;
                 // SAFETY: a solver holds a level only after `Isa::available` confirmed it, and
@@ -228,7 +240,7 @@ macro_rules! dispatch_wide {
                 }
             }
             let _ = isa;
-            $body::<F, LANES>($($arg),*)
+            $body::<F, LANES, F::Quad>($($arg),*)
         }
     };
 }

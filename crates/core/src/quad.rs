@@ -110,6 +110,17 @@ mod x86 {
     pub struct Quad64([__m128d; 2]);
     quad_ops!(Quad64, two unsafe: _mm_add_pd, _mm_sub_pd, _mm_mul_pd);
 
+    impl Quad64 {
+        #[inline(always)]
+        pub(super) fn halves(self) -> [__m128d; 2] {
+            self.0
+        }
+        #[inline(always)]
+        pub(super) fn of_halves(h: [__m128d; 2]) -> Self {
+            Quad64(h)
+        }
+    }
+
     impl Quad for Quad64 {
         type Elem = f64;
         #[inline(always)]
@@ -141,6 +152,69 @@ mod x86 {
                     }
                 }; 2],
             )
+        }
+    }
+}
+
+/// Four f64 in one AVX register, for the code compiled for AVX2 alone: the kernel computes
+/// in it where `dispatch!` runs an AVX2 build, and keeps its points as `Quad64`.
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use super::x86::Quad64;
+    use super::Quad;
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Mul, Sub};
+
+    // SAFETY (every `unsafe` below): only the AVX2 builds of `dispatch!` and `dispatch_wide!`
+    // name this type, and they run only where `Isa::available` found AVX2 (which implies AVX).
+
+    #[derive(Clone, Copy)]
+    #[repr(transparent)]
+    pub struct Avx64(__m256d);
+    quad_ops!(Avx64, one unsafe: _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd);
+
+    impl Quad for Avx64 {
+        type Elem = f64;
+        #[inline(always)]
+        fn new(v: [f64; 4]) -> Self {
+            Avx64(unsafe { _mm256_setr_pd(v[0], v[1], v[2], v[3]) })
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f64; 4] {
+            let mut out = [0.0; 4];
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            Avx64(unsafe { _mm256_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn broadcast(self, a: usize) -> Self {
+            let v = self.0;
+            Avx64(unsafe {
+                match a {
+                    0 => _mm256_permute4x64_pd::<0x00>(v),
+                    1 => _mm256_permute4x64_pd::<0x55>(v),
+                    2 => _mm256_permute4x64_pd::<0xAA>(v),
+                    _ => _mm256_permute4x64_pd::<0xFF>(v),
+                }
+            })
+        }
+    }
+
+    impl From<Quad64> for Avx64 {
+        #[inline(always)]
+        fn from(q: Quad64) -> Self {
+            let [lo, hi] = q.halves();
+            Avx64(unsafe { _mm256_set_m128d(hi, lo) })
+        }
+    }
+
+    impl From<Avx64> for Quad64 {
+        #[inline(always)]
+        fn from(q: Avx64) -> Self {
+            unsafe { Quad64::of_halves([_mm256_castpd256_pd128(q.0), _mm256_extractf128_pd::<1>(q.0)]) }
         }
     }
 }
@@ -288,6 +362,8 @@ mod plain {
     plain_quad!(Quad64, f64);
 }
 
+#[cfg(target_arch = "x86_64")]
+pub use avx::Avx64;
 #[cfg(not(any(target_arch = "x86_64", all(target_arch = "wasm32", target_feature = "simd128"))))]
 pub use plain::{Quad32, Quad64};
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
@@ -324,5 +400,11 @@ mod tests {
         check::<f64, Quad64>(a64, b64);
         check::<f32, plain::Quad32>(a32, b32);
         check::<f64, plain::Quad64>(a64, b64);
+        #[cfg(target_arch = "x86_64")]
+        if crate::Isa::Avx2.available() {
+            check::<f64, Avx64>(a64, b64);
+            let q = Quad64::new(a64);
+            assert_eq!(Quad64::from(Avx64::from(q)).to_array(), a64);
+        }
     }
 }

@@ -11,23 +11,24 @@ use crate::quad::Quad;
 
 /// Row a of Σ_i w (y_i − y_r)(x0_i − c0_r, 1)ᵀ for the region whose members are `members`
 /// with weights `weights`, from the shape `y` (fourth entries 0), relative to the region's own
-/// vertex `anchor` and its rest centre `c0` (fourth entry 0); `rest` is homogeneous.
+/// vertex `anchor` and its rest centre `c0` (fourth entry 0); `rest` is homogeneous. Computed
+/// in the registers `Q` the caller's level has.
 #[inline(always)]
-pub fn region_moments<F: Float>(
+pub fn region_moments<F: Float, Q: Quad<Elem = F> + From<Point<F>>>(
     members: &[u32],
     weights: &[F],
     y: &[Point<F>],
     rest: &[Point<F>],
-    anchor: Point<F>,
-    c0: Point<F>,
-) -> [Point<F>; 3] {
-    let mut rows = [Point::<F>::splat(F::default()); 3];
+    anchor: Q,
+    c0: Q,
+) -> [Q; 3] {
+    let mut rows = [Q::splat(F::default()); 3];
     for (&i, &w) in members.iter().zip(weights) {
         let i = i as usize;
         // Relative to the region's own vertex, to keep the products well-conditioned; the
         // shift drops out of the moment because Σ w q = 0.
-        let wp = (y[i] - anchor) * Point::<F>::splat(w);
-        let q = rest[i] - c0;
+        let wp = (Q::from(y[i]) - anchor) * Q::splat(w);
+        let q = Q::from(rest[i]) - c0;
         for (a, row) in rows.iter_mut().enumerate() {
             *row = *row + wp.broadcast(a) * q;
         }

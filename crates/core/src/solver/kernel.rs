@@ -244,7 +244,11 @@ dispatch! {
 
 /// The fits of the regions `first..first + out.len()` (whole groups of W regions), in `F`.
 #[inline(always)]
-fn match_chunk_body<F: Float, const W: usize>(k: KernelView<'_, F>, first: usize, out: &mut [RegionFit<F>]) {
+fn match_chunk_body<F: Float, const W: usize, Q: Quad<Elem = F> + From<Point<F>>>(
+    k: KernelView<'_, F>,
+    first: usize,
+    out: &mut [RegionFit<F>],
+) {
     let splat = Lanes::<F, W>::splat;
     let last = k.shape.len() - 1;
     // Plain loops throughout: `from_fn` and `map` here were left as out-of-line calls.
@@ -257,8 +261,8 @@ fn match_chunk_body<F: Float, const W: usize>(k: KernelView<'_, F>, first: usize
             // Lanes past the last region repeat it; their results are discarded.
             let r = (first + j * W + l).min(last);
             let range = k.regions.range(r);
-            let (y, x0) = (k.shape[r], k.rest_centre[r]);
-            let rows = region_moments(
+            let (y, x0) = (Q::from(k.shape[r]), Q::from(k.rest_centre[r]));
+            let rows = region_moments::<F, Q>(
                 &k.regions.members[range.clone()],
                 &k.weights[range],
                 k.shape,
@@ -304,15 +308,19 @@ fn match_chunk_body<F: Float, const W: usize>(k: KernelView<'_, F>, first: usize
 /// three packed multiply-adds of rows (L_a, o_a) per region instead of a matrix-vector
 /// product each.
 #[inline(always)]
-fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Point<F>]) {
+fn blend_chunk_body<F: Float, Q: Quad<Elem = F> + From<Point<F>> + Into<Point<F>>>(
+    k: BlendView<'_, F>,
+    first: usize,
+    out: &mut [Point<F>],
+) {
     for (j, g) in out.iter_mut().enumerate() {
         let i = first + j;
         let range = k.regions.range(i);
-        let mut acc = [Point::<F>::splat(F::default()); 3];
+        let mut acc = [Q::splat(F::default()); 3];
         for (&r, &b) in k.regions.members[range.clone()].iter().zip(&k.blend[range]) {
             let rows = &k.fits[r as usize].rows;
             for (x, &row) in acc.iter_mut().zip(rows) {
-                *x = *x + Point::<F>::splat(b) * row;
+                *x = *x + Q::splat(b) * Q::from(row);
             }
         }
         // (L_a, o_a) · (x0, 1), the rest position being homogeneous.
@@ -322,7 +330,7 @@ fn blend_chunk_body<F: Float>(k: BlendView<'_, F>, first: usize, out: &mut [Poin
             let [l0, l1, l2, o] = row.to_array();
             goal[a] = l0 * x0[0] + l1 * x0[1] + l2 * x0[2] + o * x0[3];
         }
-        *g = Point::<F>::new(goal);
+        *g = Q::new(goal).into();
     }
 }
 
