@@ -22,6 +22,8 @@ pub fn region_moments<F: Float, Q: Quad<Elem = F> + From<Point<F>>>(
     anchor: Q,
     c0: Q,
 ) -> [Q; 3] {
+    // Equal lengths, so that the bounds check of y[i] covers rest[i] too.
+    let rest = &rest[..y.len()];
     let mut rows = [Q::splat(F::default()); 3];
     for (&i, &w) in members.iter().zip(weights) {
         let i = i as usize;

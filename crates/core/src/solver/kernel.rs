@@ -251,6 +251,11 @@ fn match_chunk_body<F: Float, const W: usize, Q: Quad<Elem = F> + From<Point<F>>
 ) {
     let splat = Lanes::<F, W>::splat;
     let last = k.shape.len() - 1;
+    // Per-region arrays cut to the shape's length, and the weights to the members', so that
+    // one bounds check covers each family.
+    let n = k.shape.len();
+    let (rest_centre, inv_weight_sum_of, scalings_of) = (&k.rest_centre[..n], &k.inv_weight_sum[..n], &k.scalings[..n]);
+    let (fibers_of, weights) = (&k.fibers[..n], &k.weights[..k.regions.members.len()]);
     // Plain loops throughout: `from_fn` and `map` here were left as out-of-line calls.
     for (j, group) in out.chunks_mut(W).enumerate() {
         let (mut anchor, mut c0) = ([splat(0.0); 3], [splat(0.0); 3]);
@@ -261,10 +266,10 @@ fn match_chunk_body<F: Float, const W: usize, Q: Quad<Elem = F> + From<Point<F>>
             // Lanes past the last region repeat it; their results are discarded.
             let r = (first + j * W + l).min(last);
             let range = k.regions.range(r);
-            let (y, x0) = (Q::from(k.shape[r]), Q::from(k.rest_centre[r]));
+            let (y, x0) = (Q::from(k.shape[r]), Q::from(rest_centre[r]));
             let rows = region_moments::<F, Q>(
                 &k.regions.members[range.clone()],
-                &k.weights[range],
+                &weights[range],
                 k.shape,
                 k.rest,
                 y,
@@ -278,11 +283,11 @@ fn match_chunk_body<F: Float, const W: usize, Q: Quad<Elem = F> + From<Point<F>>
                     m[a][b].0[l] = row[b];
                 }
             }
-            (fibers[l], scalings[l]) = (k.fibers[r], k.scalings[r]);
+            (fibers[l], scalings[l]) = (fibers_of[r], scalings_of[r]);
             if let Some(n) = k.normals {
                 normals[l] = n[r];
             }
-            inv_weight_sum.0[l] = k.inv_weight_sum[r];
+            inv_weight_sum.0[l] = inv_weight_sum_of[r];
             if let Some(fit) = group.get(l) {
                 guesses[l] = fit.eigenvalue;
             }
