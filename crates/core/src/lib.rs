@@ -14,7 +14,7 @@ pub mod lanes;
 pub mod linalg;
 mod momentum;
 mod parallel;
-pub mod precision;
+mod precision;
 mod quad;
 pub mod regions;
 pub mod reorder;

@@ -166,7 +166,8 @@ mod avx {
     use std::ops::{Add, Mul, Sub};
 
     // SAFETY (every `unsafe` below): only the AVX2 builds of `dispatch!` and `dispatch_wide!`
-    // name this type, and they run only where `Isa::available` found AVX2 (which implies AVX).
+    // name this type (as `Float::Wide`; `Float` and this module are private to the crate), and
+    // they run only where `Isa::available` found AVX2 (which implies AVX).
 
     #[derive(Clone, Copy)]
     #[repr(transparent)]
