@@ -216,7 +216,7 @@ pub(crate) use dispatch;
 /// As `dispatch!`, for a `$body::<F, W, Q>` generic over its lane width too: W regions per group,
 /// 4 in f64 and on the baseline, 8 in f32 on AVX2 (a lane's result does not depend on W, so
 /// every level still gives the same numbers). The AVX-512 level runs the AVX2 build of this
-/// loop in both precisions: on the CPU measured (AMD EPYC, Zen 4) its AVX-512 builds were
+/// loop in both precisions: on the CPU measured (an AMD EPYC of family 26h) its AVX-512 builds were
 /// slower, f32 16 wide by 8-10 % and f64 by 7-10 % a frame (docs/performance.md).
 macro_rules! dispatch_wide {
     ($(#[$doc:meta])* fn $name:ident => $body:ident ($($arg:ident: $ty:ty),* $(,)?)) => {
