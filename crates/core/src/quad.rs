@@ -107,19 +107,8 @@ mod x86 {
 
     /// Four f64 in two SSE2 registers.
     #[derive(Clone, Copy)]
-    pub struct Quad64([__m128d; 2]);
+    pub struct Quad64(pub(super) [__m128d; 2]);
     quad_ops!(Quad64, two unsafe: _mm_add_pd, _mm_sub_pd, _mm_mul_pd);
-
-    impl Quad64 {
-        #[inline(always)]
-        pub(super) fn halves(self) -> [__m128d; 2] {
-            self.0
-        }
-        #[inline(always)]
-        pub(super) fn of_halves(h: [__m128d; 2]) -> Self {
-            Quad64(h)
-        }
-    }
 
     impl Quad for Quad64 {
         type Elem = f64;
@@ -207,7 +196,7 @@ mod avx {
     impl From<Quad64> for Avx64 {
         #[inline(always)]
         fn from(q: Quad64) -> Self {
-            let [lo, hi] = q.halves();
+            let [lo, hi] = q.0;
             Avx64(unsafe { _mm256_set_m128d(hi, lo) })
         }
     }
@@ -215,7 +204,7 @@ mod avx {
     impl From<Avx64> for Quad64 {
         #[inline(always)]
         fn from(q: Avx64) -> Self {
-            unsafe { Quad64::of_halves([_mm256_castpd256_pd128(q.0), _mm256_extractf128_pd::<1>(q.0)]) }
+            Quad64(unsafe { [_mm256_castpd256_pd128(q.0), _mm256_extractf128_pd::<1>(q.0)] })
         }
     }
 }

@@ -250,7 +250,6 @@ fn match_chunk_body<F: Float, const W: usize, Q: Quad<Elem = F> + From<Point<F>>
     out: &mut [RegionFit<F>],
 ) {
     let splat = Lanes::<F, W>::splat;
-    let last = k.shape.len() - 1;
     // Per-region arrays cut to the shape's length, and the weights to the members', so that
     // one bounds check covers each family.
     let n = k.shape.len();
@@ -264,7 +263,7 @@ fn match_chunk_body<F: Float, const W: usize, Q: Quad<Elem = F> + From<Point<F>>
         let (mut guesses, mut inv_weight_sum) = ([F::splat(f64::NAN); W], splat(0.0));
         for l in 0..W {
             // Lanes past the last region repeat it; their results are discarded.
-            let r = (first + j * W + l).min(last);
+            let r = (first + j * W + l).min(n - 1);
             let range = k.regions.range(r);
             let (y, x0) = (Q::from(k.shape[r]), Q::from(rest_centre[r]));
             let rows = region_moments::<F, Q>(
